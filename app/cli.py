@@ -1,0 +1,32 @@
+"""The `teachpad` command line. Each package adds its own subcommands through a `register(subparsers)`
+function in its `cli` module; this module only joins them. A handler returns the process exit code:
+0 success, 1 a check that found problems, 2 bad input."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from web_tablet import cli as tablet_cli
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="teachpad",
+        description="Teach Darwin a slingshot game on a shared tablet.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    tablet_cli.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The bundled Science Birds levels of the slingshot task (data; `order.txt` gives the default order)."""
