@@ -6,6 +6,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from bench import cli as bench_cli
+from learner import cli as learner_cli
+from robot import cli as robot_cli
 from web_tablet import cli as tablet_cli
 
 
@@ -16,6 +19,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     tablet_cli.register(sub)
+    learner_cli.register(sub)
+    robot_cli.register(sub)
+    bench_cli.register(sub)
     return parser
 
 

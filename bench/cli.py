@@ -1,0 +1,25 @@
+"""`teachpad bench ...`."""
+from __future__ import annotations
+
+from bench import speed
+
+
+def register(sub, extra_speed_sections=None) -> None:
+    """Add `bench` and its subcommands. `extra_speed_sections` is a callable giving sections of parts
+    bench may not import (the app)."""
+    bench = sub.add_parser("bench", help="benchmarks and the paper's experiments")
+    bsub = bench.add_subparsers(dest="bench_command", metavar="BENCH", required=True)
+    p = bsub.add_parser("speed", help="speed and memory of every part (printed, not asserted)")
+    p.add_argument("--only", nargs="*", help="section names to run (default: all)")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+
+    def run_speed(args) -> int:
+        extra = extra_speed_sections() if extra_speed_sections else {}
+        try:
+            speed.run(args.only, extra, as_json=args.json)
+        except ValueError as e:
+            print(f"teachpad bench speed: {e}")
+            return 2
+        return 0
+
+    p.set_defaults(func=run_speed)

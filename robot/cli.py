@@ -1,0 +1,6 @@
+"""The `teachpad` subcommands of robot/."""
+from __future__ import annotations
+
+
+def register(sub) -> None:
+    """Add this package's subcommands to the `teachpad` parser."""

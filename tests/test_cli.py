@@ -1,0 +1,20 @@
+"""The `teachpad` command line as a whole."""
+import subprocess
+import sys
+
+from app.cli import main
+
+
+def test_help_lists_commands(capsys):
+    assert main([]) == 0
+    assert "bench" in capsys.readouterr().out
+
+
+def test_bench_speed_rejects_unknown_section(capsys):
+    assert main(["bench", "speed", "--only", "no-such-section"]) == 2
+    assert "unknown speed section" in capsys.readouterr().out
+
+
+def test_console_entry_point_runs():
+    done = subprocess.run([sys.executable, "-m", "app", "--help"], capture_output=True, text=True)
+    assert done.returncode == 0 and "teachpad" in done.stdout
