@@ -1,0 +1,205 @@
+"""Writing a Table I run to disk: a Markdown report with the tables, a CSV of every shot, and PNG plots
+(learning curves, the learned weights as the paper's Fig. 7, a retrieval scatter as its Fig. 8)."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from bench import results as R  # noqa: E402
+
+SHOT_COLUMNS = ("teacher", "strategy", "seed", "phase", "level", "round", "shot", "query", "k", "reuse",
+                "source", "angle", "power", "score_gained", "level_score", "won", "log_score",
+                "demonstrations_so_far", "confidence", "asked")
+PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (random)"}
+
+
+def fmt(ms: tuple) -> str:
+    mean, sd, n = ms
+    return "–" if n == 0 else f"{mean:.2f} ± {sd:.2f}"
+
+
+def write_csv(path: Path, results: list[R.JobResult]) -> None:
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=SHOT_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in results:
+            for s in r.shots:
+                w.writerow({"teacher": r.job.teacher, "strategy": r.job.strategy, "seed": r.job.seed, **s})
+
+
+def strategies_in(results) -> list[str]:
+    seen: list[str] = []
+    for r in results:
+        if r.job.strategy not in seen:
+            seen.append(r.job.strategy)
+    return seen
+
+
+def plot_learning_curves(path: Path, results: list[R.JobResult]) -> None:
+    """Darwin's level score (log) against the demonstrations given on that level, one panel per level,
+    mean over seeds; a run that stopped carries its last score forward."""
+    levels = list(dict.fromkeys(a["level"] for r in results for a in r.attempts))
+    fig, axes = plt.subplots(1, max(1, len(levels)), figsize=(4.2 * max(1, len(levels)), 3.6), squeeze=False)
+    for ax, level in zip(axes[0], levels):
+        for strategy in strategies_in(results):
+            curves = []
+            for r in results:
+                if r.job.strategy != strategy:
+                    continue
+                pts = [(a["demonstrations"], a["log_score"]) for a in r.attempts if a["level"] == level]
+                if pts:
+                    curves.append(pts)
+            if not curves:
+                continue
+            top = max(p[-1][0] for p in curves)
+            xs = np.arange(0, top + 1)
+            ys = np.full((len(curves), xs.size), np.nan)
+            for i, pts in enumerate(curves):
+                for j, x in enumerate(xs):
+                    before = [y for d, y in pts if d <= x]
+                    ys[i, j] = before[-1] if before else np.nan
+            mean = np.nanmean(np.where(np.isnan(ys), np.nan, ys), axis=0) if np.any(~np.isnan(ys)) else ys[0]
+            ax.plot(xs, mean, marker=".", label=PAPER_LABEL.get(strategy, strategy))
+        ax.set_title(level, fontsize=9)
+        ax.set_xlabel("demonstrations on this level")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("Darwin's level score, log10(1+s)")
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    fig.suptitle("Learning curves (mean over seeds)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_weights(path: Path, results: list[R.JobResult]) -> None:
+    """The learned retrieval weights per feature (normalised to sum 1), mean and sd over seeds: Fig. 7."""
+    summary = R.weights_summary(results)
+    strategies = [s for s in strategies_in(results) if s in summary and s not in ("knn", "random")]
+    features = list(dict.fromkeys(f for s in strategies for f in summary[s]))
+    fig, ax = plt.subplots(figsize=(max(5, 1.3 * len(features) + 2), 3.6))
+    width = 0.8 / max(1, len(strategies))
+    for i, s in enumerate(strategies):
+        means = [summary[s].get(f, (0, 0, 0))[0] for f in features]
+        sds = [summary[s].get(f, (0, 0, 0))[1] for f in features]
+        ax.bar(np.arange(len(features)) + i * width, means, width, yerr=sds, capsize=2,
+               label=PAPER_LABEL.get(s, s))
+    if features:
+        ax.axhline(1 / len(features), color="grey", lw=0.8, ls="--", label="equal (kNN)")
+    ax.set_xticks(np.arange(len(features)) + 0.4 - width / 2)
+    ax.set_xticklabels(features, rotation=20, fontsize=8)
+    ax.set_ylabel("weight (sum 1)")
+    ax.set_title("Learned retrieval weights after teaching (Fig. 7), mean ± sd over seeds", fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_scatter(path: Path, results: list[R.JobResult]) -> None:
+    """For one query state: each case's distance to the query under the strategy's metric against the
+    log score its solution earns when played there; the k retrieved cases as red crosses (Fig. 8)."""
+    runs = [r for r in results if r.scatter]
+    fig, axes = plt.subplots(1, max(1, len(runs)), figsize=(4.2 * max(1, len(runs)), 3.6), squeeze=False)
+    for ax, r in zip(axes[0], runs):
+        d = np.array([p["distance"] for p in r.scatter])
+        y = np.array([p["log_score"] for p in r.scatter])
+        picked = np.array([p["retrieved"] for p in r.scatter], dtype=bool)
+        ax.scatter(d[~picked], y[~picked], s=14, c="tab:blue", label="cases")
+        ax.scatter(d[picked], y[picked], s=60, c="red", marker="x", label=f"retrieved (k={r.job.k_teach})")
+        ax.set_title(f"{PAPER_LABEL.get(r.job.strategy, r.job.strategy)}, seed {r.job.seed}\n"
+                     f"query: {r.scatter[0]['query']}", fontsize=9)
+        ax.set_xlabel("distance to query")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("log10(1+score) of the case's solution at the query")
+    axes[0][-1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def markdown(results: list[R.JobResult], meta: dict) -> str:
+    t1 = R.table1(results)
+    teacher = R.teacher_summary(results)
+    demos = R.demonstrations_summary(results)
+    strategies = strategies_in(results)
+    lines = [f"# Table I reproduction: {meta['teacher']} teacher, {meta['seeds']} seed(s)", ""]
+    lines += [f"Command: `{meta['command']}`  ", f"Wall time: {meta['seconds']:.0f} s on {meta['machine']}  ",
+              f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}", ""]
+    lines += ["## Levels", "", "Evaluation levels (taught in this order; Table I query states come from these):", ""]
+    lines += [f"- `{p}`" for p in meta["levels"]]
+    lines += ["", "Tuning levels (used only to choose the parameters listed; never evaluated here):", ""]
+    lines += [f"- `{p}`" for p in meta["tuning_levels"]] or ["- none"]
+    lines += ["", meta.get("tuning_note", ""), ""]
+    lines += ["## Table I: mean log10(1 + score) of the retrieved and adapted solution", "",
+              f"Each cell: mean ± sd over every (seed, query state) evaluation; {meta['queries']} query states "
+              "per level (the level start and states a few shots in, fixed and seeded). "
+              "The strategy's own teaching used k = 4.", ""]
+    for reuse, by_k in t1["all"].items():
+        lines += [f"### Reuse: {reuse}", "", "| k | " + " | ".join(PAPER_LABEL.get(s, s) for s in strategies) + " |",
+                  "|---|" + "---|" * len(strategies)]
+        for k in sorted(by_k):
+            lines.append(f"| {k} | " + " | ".join(fmt(by_k[k].get(s, (0, 0, 0))) for s in strategies) + " |")
+        sm = t1["seed_means"][reuse]
+        k4 = 4 if 4 in sm else sorted(sm)[0]
+        lines += ["", f"Spread between teaching runs at k = {k4} (mean ± sd of per-seed means): "
+                  + "; ".join(f"{s} {fmt(sm[k4].get(s, (0, 0, 0)))}" for s in strategies), ""]
+    lines += ["## The teacher's own performance", "",
+              f"Mean log10(1 + score) over all its demonstrations: {fmt(teacher['teacher'])}. "
+              "Robot minus teacher, per run (k = 4, first reuse method): "
+              + "; ".join(f"{s} {fmt(v)}" for s, v in teacher["robot_minus_teacher"].items()), ""]
+    lines += ["## Demonstrations needed (H2)", "",
+              "| strategy | demonstrations, all levels | " + " | ".join(f"`{lv}`" for lv in meta["level_names"])
+              + " | why teaching stopped (levels) |",
+              "|---|---|" + "---|" * len(meta["level_names"]) + "---|"]
+    for s in strategies:
+        d = demos[s]
+        lines.append(f"| {PAPER_LABEL.get(s, s)} | {fmt(d['total'])} | "
+                     + " | ".join(fmt(d["per_level"].get(lv, (0, 0, 0))) for lv in meta["level_names"])
+                     + " | " + ", ".join(f"{k} {v}" for k, v in d["stops"].items()) + " |")
+    lines += ["", "Demonstrations Darwin asked for (the `ask` learner) count as demonstrations.", ""]
+    lines += ["## Findings", ""] + [f"- {x}" for x in findings(t1, demos)] + [""]
+    if meta.get("reach"):
+        lines += ["## Darwin's reach", "", meta["reach"], ""]
+    lines += ["## Files", "", "- `shots.csv`: every shot fired (teaching, Darwin's attempts, help, Table I queries)",
+              "- `learning_curves.png`, `weights.png` (Fig. 7), `retrieval_scatter.png` (Fig. 8)", ""]
+    return "\n".join(lines)
+
+
+def findings(t1: dict, demos: dict) -> list[str]:
+    """Plain statements computed from the numbers, so the report says what came out."""
+    out = []
+    for reuse, by_k in t1["all"].items():
+        ks = sorted(by_k)
+        if all("adaptive" in by_k[k] and "knn" in by_k[k] for k in ks):
+            wins = [k for k in ks if by_k[k]["adaptive"][0] > by_k[k]["knn"][0]]
+            gap = np.mean([by_k[k]["adaptive"][0] - by_k[k]["knn"][0] for k in ks])
+            out.append(f"{reuse}: adaptive beats kNN at k = {wins or 'none'} of {ks} "
+                       f"(mean difference {gap:+.2f} log points).")
+        if all("adaptive" in by_k[k] and "random" in by_k[k] for k in ks):
+            wins = [k for k in ks if by_k[k]["adaptive"][0] > by_k[k]["random"][0]]
+            out.append(f"{reuse}: adaptive beats random at k = {wins or 'none'} of {ks}.")
+    if "adaptive" in demos and "knn" in demos:
+        a, b = demos["adaptive"]["total"][0], demos["knn"]["total"][0]
+        out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f} "
+                   f"({(b - a) / b * 100 if b else 0:+.0f}% fewer with adaptive).")
+    return out
+
+
+def write_report(out_dir: Path, results: list[R.JobResult], meta: dict) -> dict:
+    """Write report.md, shots.csv and the PNGs into `out_dir`; return the paths written."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {"report": out_dir / "report.md", "csv": out_dir / "shots.csv",
+             "learning_curves": out_dir / "learning_curves.png", "weights": out_dir / "weights.png",
+             "scatter": out_dir / "retrieval_scatter.png"}
+    write_csv(paths["csv"], results)
+    plot_learning_curves(paths["learning_curves"], results)
+    plot_weights(paths["weights"], results)
+    plot_scatter(paths["scatter"], results)
+    paths["report"].write_text(markdown(results, meta))
+    return paths

@@ -1,0 +1,121 @@
+"""What one bench job (teacher, strategy, seed) produces, and the summaries over many jobs: Table I
+(log score of the retrieved and adapted solution per k and strategy), the teacher's own mean, and the
+demonstrations each strategy needed (the paper's H2)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def log_score(score: float) -> float:
+    """The paper's performance measure: log10(1 + score), so a shot that scores nothing counts 0."""
+    return math.log10(1.0 + max(0.0, float(score)))
+
+
+@dataclass(frozen=True)
+class Job:
+    """One protocol run: `teacher` teaches a learner using `strategy` over `levels`, seeded by `seed`."""
+    teacher: str
+    strategy: str
+    seed: int
+    levels: tuple[str, ...]
+    ks: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
+    reuses: tuple[str, ...] = ("weighted_mean", "best_outcome")
+    k_teach: int = 4
+    queries_per_level: int = 4
+    round_cap: int = 8
+    scatter: bool = False  # also compute the Fig. 8 retrieval scatter (costly: one shot per case)
+
+    def label(self) -> str:
+        return f"{self.teacher}/{self.strategy}/seed {self.seed}"
+
+
+@dataclass
+class JobResult:
+    job: Job
+    shots: list[dict] = field(default_factory=list)  # every shot fired, teaching and evaluation
+    attempts: list[dict] = field(default_factory=list)  # Darwin's whole-level attempts while taught
+    demonstrations: dict[str, int] = field(default_factory=dict)  # level name -> demonstrations
+    stops: dict[str, str] = field(default_factory=dict)  # level name -> why teaching stopped
+    queries: list[dict] = field(default_factory=list)  # Table I evaluations: k, reuse, level, query, log_score
+    weights: dict[str, float] = field(default_factory=dict)  # feature -> retrieval weight after teaching
+    scatter: list[dict] = field(default_factory=list)  # Fig. 8 points
+    reach_gap_mm: float = float("nan")  # worst fingertip gap over Darwin's touches, when planned
+    reach_note: str = ""
+    seconds: float = 0.0
+
+    @property
+    def teacher_log_scores(self) -> list[float]:
+        return [s["log_score"] for s in self.shots if s["phase"] in ("teach", "help")]
+
+    @property
+    def total_demonstrations(self) -> int:
+        return sum(self.demonstrations.values())
+
+
+def mean_sd(values) -> tuple[float, float, int]:
+    v = np.asarray(list(values), dtype=float)
+    if v.size == 0:
+        return float("nan"), float("nan"), 0
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0, int(v.size)
+
+
+def table1(results: list[JobResult]) -> dict:
+    """{reuse: {k: {strategy: (mean, sd, n)}}} over every (seed, query state) evaluation, and the
+    same over per-seed means (the spread between teaching runs)."""
+    cells: dict = {}
+    seed_means: dict = {}
+    for r in results:
+        per: dict = {}
+        for q in r.queries:
+            per.setdefault((q["reuse"], q["k"]), []).append(q["log_score"])
+        for (reuse, k), vals in per.items():
+            cells.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.strategy, []).extend(vals)
+            seed_means.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.strategy, []).append(
+                float(np.mean(vals)))
+    summarise = lambda d: {reuse: {k: {s: mean_sd(v) for s, v in by_s.items()} for k, by_s in by_k.items()}
+                           for reuse, by_k in d.items()}
+    return {"all": summarise(cells), "seed_means": summarise(seed_means)}
+
+
+def teacher_summary(results: list[JobResult]) -> dict:
+    """The teacher's own mean log score over all its demonstrations, and the robot-minus-teacher
+    difference per run at k = k_teach with the first reuse method (the paper's "robot vs teacher")."""
+    demos = [x for r in results for x in r.teacher_log_scores]
+    diffs: dict = {}
+    for r in results:
+        at_k = [q["log_score"] for q in r.queries
+                if q["k"] == r.job.k_teach and q["reuse"] == r.job.reuses[0]]
+        if at_k and r.teacher_log_scores:
+            diffs.setdefault(r.job.strategy, []).append(float(np.mean(at_k) - np.mean(r.teacher_log_scores)))
+    return {"teacher": mean_sd(demos), "robot_minus_teacher": {s: mean_sd(v) for s, v in diffs.items()}}
+
+
+def demonstrations_summary(results: list[JobResult]) -> dict:
+    """{strategy: {"total": (mean, sd, n), "per_level": {level: (mean, sd, n)}, "stops": {reason: count}}}."""
+    out: dict = {}
+    for r in results:
+        s = out.setdefault(r.job.strategy, {"total": [], "per_level": {}, "stops": {}})
+        s["total"].append(r.total_demonstrations)
+        for level, n in r.demonstrations.items():
+            s["per_level"].setdefault(level, []).append(n)
+        for reason in r.stops.values():
+            s["stops"][reason] = s["stops"].get(reason, 0) + 1
+    return {strategy: {"total": mean_sd(s["total"]),
+                       "per_level": {lv: mean_sd(v) for lv, v in s["per_level"].items()},
+                       "stops": dict(sorted(s["stops"].items()))}
+            for strategy, s in out.items()}
+
+
+def weights_summary(results: list[JobResult]) -> dict:
+    """{strategy: {feature: (mean, sd, n)}} of the retrieval weights, each run's weights scaled to sum 1."""
+    out: dict = {}
+    for r in results:
+        total = sum(r.weights.values())
+        if not r.weights or total <= 0:
+            continue
+        for f, w in r.weights.items():
+            out.setdefault(r.job.strategy, {}).setdefault(f, []).append(w / total)
+    return {s: {f: mean_sd(v) for f, v in by_f.items()} for s, by_f in out.items()}
