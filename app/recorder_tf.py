@@ -1,0 +1,101 @@
+"""Darwin's pose for Foxglove: joint states as `foxglove.JointStates`, link transforms as
+`foxglove.FrameTransforms` computed with the robot's own kinematics (`robot.model.DarwinModel`), and
+the URDF as `foxglove.RobotDescription`.
+
+The transform tree is the URDF's: `world -> torso` (where Darwin sits in the scene), then one
+`parent link -> child link` transform per URDF joint, fixed joints included, so Foxglove's URDF layer
+(control mode "transforms") and the `/tf`-only 3D view agree. `RobotStream` decides when to publish:
+every change at up to 30 Hz while Darwin moves, once a second when he is still.
+"""
+from __future__ import annotations
+
+import base64
+
+import numpy as np
+import pinocchio as pin
+
+from robot.model import DarwinModel
+
+WORLD_FRAME = "world"
+MOVING_RATE_HZ = 30.0
+IDLE_RATE_HZ = 1.0
+_DECIMALS = 6  # micrometres and micro-radians: finer than the servos, and zstd compresses it better
+
+
+def stamp(t_ns: int) -> dict:
+    """Foxglove's time from nanoseconds since the epoch."""
+    return {"sec": t_ns // 1_000_000_000, "nsec": t_ns % 1_000_000_000}
+
+
+def robot_description(urdf: bytes) -> dict:
+    """The `/robot_description` payload: the URDF embedded (its geometry is primitives, no meshes)."""
+    return {"url": "", "format": "urdf", "data": base64.b64encode(urdf).decode("ascii")}
+
+
+class RobotTransforms:
+    """Joint dict -> Foxglove messages. One instance per thread (it owns pinocchio data)."""
+
+    def __init__(self, model: DarwinModel | None = None,
+                 torso_in_world: tuple[np.ndarray, np.ndarray] = (np.eye(3), np.zeros(3))):
+        self.robot = model or DarwinModel()
+        m = self.robot.model
+        self._data = m.createData()
+        self._world = pin.SE3(np.asarray(torso_in_world[0], float), np.asarray(torso_in_world[1], float))
+        frames = m.frames
+        # URDF links are BODY frames; a link's parent link is the parent of the joint frame above it.
+        self.edges: list[tuple[int, int]] = []
+        for fid, f in enumerate(frames):
+            if f.type != pin.FrameType.BODY:
+                continue
+            parent = frames[f.parentFrame].parentFrame
+            if frames[parent].type == pin.FrameType.BODY:
+                self.edges.append((parent, fid))
+            else:
+                self.root = fid
+        self.names = [f.name for f in frames]
+
+    def joint_states(self, joints: dict[str, float], t_ns: int) -> dict:
+        return {"timestamp": stamp(t_ns),
+                "joints": [{"name": n, "position": round(float(v), _DECIMALS)} for n, v in joints.items()]}
+
+    def frame_transforms(self, joints: dict[str, float], t_ns: int) -> dict:
+        m = self.robot.model
+        pin.forwardKinematics(m, self._data, self.robot.q_vector(joints))
+        pin.updateFramePlacements(m, self._data)
+        oMf = self._data.oMf
+        ts = stamp(t_ns)
+        out = [_transform(ts, WORLD_FRAME, self.names[self.root], self._world * oMf[self.root])]
+        for parent, child in self.edges:
+            out.append(_transform(ts, self.names[parent], self.names[child], oMf[parent].actInv(oMf[child])))
+        return {"transforms": out}
+
+
+def _transform(ts: dict, parent: str, child: str, M: pin.SE3) -> dict:
+    x, y, z = (round(float(v), _DECIMALS) for v in M.translation)
+    qx, qy, qz, qw = (round(float(v), _DECIMALS) for v in pin.Quaternion(M.rotation).coeffs())
+    return {"timestamp": ts, "parent_frame_id": parent, "child_frame_id": child,
+            "translation": {"x": x, "y": y, "z": z}, "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}
+
+
+class RobotStream:
+    """Publishes `/robot/joint_states` and `/tf` to a recorder at the rates above."""
+
+    def __init__(self, recorder, transforms: RobotTransforms | None = None):
+        self.recorder = recorder
+        self.transforms = transforms or RobotTransforms()
+        self._last: dict[str, float] | None = None
+        self._last_t = 0
+
+    def update(self, joints: dict[str, float]) -> bool:
+        """Offer the current joint positions; True when they were recorded."""
+        t = self.recorder.now_ns()
+        dt = (t - self._last_t) / 1e9
+        if self._last is not None:
+            changed = joints.keys() != self._last.keys() or any(
+                abs(joints[k] - v) > 1e-6 for k, v in self._last.items())
+            if not ((changed and dt >= 1.0 / MOVING_RATE_HZ) or dt >= 1.0 / IDLE_RATE_HZ):
+                return False
+        self._last, self._last_t = dict(joints), t
+        self.recorder.record("/robot/joint_states", self.transforms.joint_states(joints, t), t)
+        self.recorder.record("/tf", self.transforms.frame_transforms(joints, t), t)
+        return True
