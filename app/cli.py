@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from app import log_cli
 from bench import cli as bench_cli
 from learner import cli as learner_cli
 from robot import cli as robot_cli
@@ -22,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     learner_cli.register(sub)
     robot_cli.register(sub)
     bench_cli.register(sub)
+    log_cli.register(sub)
     return parser
 
 

@@ -21,7 +21,7 @@ INTERACTION_TOPICS = {"/tablet/touch", "/tablet/shot_result", "/learner/case_add
 
 def _outcome_scores(outcome: dict) -> tuple[float | None, float | None]:
     """(score gained, log10(1 + score)) of an outcome; the log score is derived when absent."""
-    score = outcome.get("score_gained")
+    score = outcome.get("score")
     log_score = outcome.get("log_score")
     if log_score is None and score is not None:
         log_score = math.log10(1.0 + max(0.0, float(score)))

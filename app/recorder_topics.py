@@ -23,8 +23,9 @@ _XML = {"type": "string", "description": "the packet's XML, verbatim as sent"}
 _VALUES = {"type": "object", "description": "feature name -> value (number, string, bool or list)"}
 _OUTCOME = {
     "type": "object",
-    "properties": {"score_gained": _NUM, "log_score": _NUM, "pigs_killed": _INT, "success": _BOOL},
-    "description": "the shot's outcome as the learner stores it",
+    "properties": {"score": _NUM, "log_score": _NUM, "killed": _INT, "success": _BOOL},
+    "required": ["score"],
+    "description": "the shot's outcome as the learner stores it (score gained, targets killed)",
 }
 _TIME = {  # Foxglove's time: seconds and nanoseconds since the Unix epoch
     "type": "object", "title": "time",
@@ -81,12 +82,11 @@ _TOPICS = [
         ["case_id", "library_size", "state_xml", "touch_xml", "provenance"]),
         True, "a case committed: both packets, provenance, its encoded problem and solution"),
     Topic("/learner/case_revised", _own("CaseRevised", "The outcome of a case's shot, stored with the case.", {
-        "case_id": _INT, "outcome": _OUTCOME}, ["case_id", "outcome"]),
+        "case_id": _INT, "outcome": _OUTCOME, "result_xml": _XML}, ["case_id", "outcome"]),
         True, "a case's outcome filled in when its shot resolved"),
     Topic("/learner/trial", _own("Trial", "One of Darwin's attempts, stored beside the demonstrations.", {
         "trial_id": _INT, "state_xml": _XML, "touch_xml": _XML, "provenance": {"type": "object"},
-        "outcome": _OUTCOME, "retrieved": _list(_INT), "strategy": _STR, "level": _STR,
-        "score_gained": _NUM, "log_score": _NUM},
+        "outcome": _OUTCOME, "result_xml": _XML, "retrieved": _list(_INT), "strategy": _STR, "level": _STR},
         ["state_xml", "touch_xml", "provenance", "outcome"]),
         True, "a Darwin shot with its outcome, the cases it reused and the strategy"),
     Topic("/learner/retrieval", _own("Retrieval", "A retrieval: the query, the k cases found and why.", {

@@ -31,7 +31,7 @@ def example_payloads() -> dict[str, dict]:
     """One realistic message per topic."""
     tr = RobotTransforms()
     t = time.time_ns()
-    outcome = {"score_gained": 10500.0, "log_score": math.log10(10501.0), "pigs_killed": 1, "success": True}
+    outcome = {"score": 10500.0, "log_score": math.log10(10501.0), "killed": 1, "success": True}
     return {
         "/tablet/state": {"seq": 42, "time": 12.34, "level": "01-direct", "attempt": 3, "score": 5500.0,
                           "birds_left": 2, "pigs_left": 1, "phase": "aiming", "xml": STATE},
@@ -44,9 +44,9 @@ def example_payloads() -> dict[str, dict]:
                                 "provenance": {"source": "teacher", "level": "01-direct", "session": "s1"},
                                 "problem": {"score": 5500.0, "pigs": [[4.0, -3.27]]},
                                 "solution": {"angle": 36.0, "power": 0.82}},
-        "/learner/case_revised": {"case_id": 7, "outcome": outcome},
+        "/learner/case_revised": {"case_id": 7, "outcome": outcome, "result_xml": SHOT},
         "/learner/trial": {"trial_id": 3, "state_xml": STATE, "touch_xml": TOUCH.replace("teacher", "robot"),
-                           "provenance": {"source": "robot"}, "outcome": outcome, "retrieved": [7, 2],
+                           "provenance": {"source": "robot"}, "outcome": outcome, "result_xml": SHOT, "retrieved": [7, 2],
                            "strategy": "adaptive", "level": "01-direct"},
         "/learner/retrieval": {"strategy": "adaptive", "k": 2, "query": {"score": 5500.0}, "case_ids": [7, 2],
                                "distances": [0.1, float("nan")], "weights": {"score": 0.4, "pigs": 0.6},
@@ -173,7 +173,7 @@ def test_metrics_are_derived_from_library_events(tmp_path):
         rec.record("/learner/case_added", {**ex["/learner/case_added"], "case_id": 1, "library_size": 1})
         rec.record("/learner/case_added", {**ex["/learner/case_added"], "case_id": 2, "library_size": 2})
         rec.record("/learner/trial", ex["/learner/trial"])
-        failed = {**ex["/learner/trial"], "outcome": {"score_gained": 0.0, "success": False}}
+        failed = {**ex["/learner/trial"], "outcome": {"score": 0.0, "success": False}}
         rec.record("/learner/trial", failed)
     metrics = [m.payload for m in read_log(path).log_messages({"/learner/metrics"})]
     assert [m["library_size"] for m in metrics] == [1, 2, 2, 2]

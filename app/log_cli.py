@@ -1,0 +1,63 @@
+"""`teachpad recover`, `teachpad log summary` and `teachpad replay`: the command line of recordings.
+Exit codes as everywhere: 0 success, 1 a check that found problems, 2 bad input."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from app import log_summary
+from app.log_reader import LogError, is_finished, read_log, recover
+
+
+def register(sub) -> None:
+    p = sub.add_parser("recover", help="turn an unfinished session recording into a valid, indexed file")
+    p.add_argument("log", type=Path, help="the .mcap file")
+    p.add_argument("-o", "--out", type=Path, help="write here instead of replacing LOG (LOG is kept)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=run_recover)
+
+    lg = sub.add_parser("log", help="session recordings")
+    lsub = lg.add_subparsers(dest="log_command", metavar="LOG_COMMAND", required=True)
+    s = lsub.add_parser("summary", help="library growth, demonstrations, trials, scores, interaction time")
+    s.add_argument("log", type=Path, help="the .mcap file (finished or not)")
+    s.add_argument("--csv", type=Path, help="write the timeline (one row per event) as CSV")
+    s.add_argument("--png", type=Path, help="plot of library growth and scores (default: LOG with .png)")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.set_defaults(func=run_summary)
+
+
+def run_recover(args) -> int:
+    try:
+        if is_finished(args.log) and args.out is None:
+            print(f"{args.log}: already finished; nothing to recover")
+            return 0
+        report = recover(args.log, args.out)
+    except LogError as e:
+        print(f"teachpad recover: {e}")
+        return 2
+    if args.json:
+        print(json.dumps(report.as_dict(), indent=2))
+    else:
+        print(report.describe())
+        for problem in report.problems:
+            print(f"  {problem}")
+    return 0 if report.recovered else 1
+
+
+def run_summary(args) -> int:
+    try:
+        recording = read_log(args.log)
+    except LogError as e:
+        print(f"teachpad log summary: {e}")
+        return 2
+    summary = log_summary.summarize(recording)
+    png = args.png or args.log.with_suffix(".png")
+    log_summary.plot(summary, png)
+    if args.csv:
+        log_summary.write_csv(summary, args.csv)
+    if args.json:
+        print(json.dumps({**summary.as_dict(), "png": str(png), "csv": str(args.csv or "")}, indent=2))
+    else:
+        print(log_summary.describe(summary))
+        print(f"  plot: {png}" + (f"; timeline CSV: {args.csv}" if args.csv else ""))
+    return 0

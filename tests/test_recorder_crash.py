@@ -1,0 +1,144 @@
+"""A recording survives its writer being killed: kill -9 loses at most what came after the last flush and
+no library event; SIGTERM and SIGINT leave a finished file. The writer is a real subprocess."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from app.log_reader import in_use, is_finished, read_log, recover, recover_unfinished
+
+# The child: a Recorder that reports each flush (after it reached the file) on stdout, a thread streaming
+# state packets, the main thread committing cases; then it says "ready" and keeps streaming.
+CHILD = textwrap.dedent("""
+    import sys, threading
+    from app.recorder import Recorder, install_shutdown
+
+    out = threading.Lock()
+
+    def say(*words):
+        with out:  # one line per write, whichever thread speaks
+            sys.stdout.write(" ".join(map(str, words)) + "\\n")
+            sys.stdout.flush()
+
+    class Reporting(Recorder):
+        def _flush(self):
+            super()._flush()
+            say("flushed", self.messages)
+
+    rec = Reporting(sys.argv[1], session_id="crash", flush_interval_s=float(sys.argv[3]))
+    if sys.argv[4] == "handlers":
+        install_shutdown(rec)
+    state = "<state seq='{}' phase='aiming'/>"
+
+    def stream():
+        i = 0
+        while rec.record("/tablet/state", {"seq": i, "xml": state.format(i)}):
+            say("state", i)
+            i += 1
+            threading.Event().wait(0.002)
+
+    threading.Thread(target=stream, daemon=True).start()
+    for c in range(int(sys.argv[2])):
+        rec.record("/learner/case_added", {"case_id": c + 1, "library_size": c + 1, "state_xml": state,
+                                            "touch_xml": "<touch/>", "provenance": {"source": "teacher"}})
+        say("case", c + 1)
+    say("ready")
+    try:
+        sys.stdin.read()
+    except KeyboardInterrupt:
+        say("interrupted")
+        raise SystemExit(130)
+""")
+
+
+def _run_until_ready(path, cases: int, flush_s: float, handlers: bool):
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path), str(cases), str(flush_s),
+                             "handlers" if handlers else "plain"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    lines = []
+    for line in proc.stdout:
+        lines.append(line.split())
+        if lines[-1] == ["ready"]:
+            break
+    else:
+        raise AssertionError(f"child ended early: {lines[-5:]}")
+    # let it stream past the last case (through at least one timed flush), so the signal lands mid-stream
+    states = flushes = 0
+    for line in proc.stdout:
+        lines.append(line.split())
+        states += lines[-1][0] == "state"
+        flushes += lines[-1][0] == "flushed"
+        if states >= 50 and (flushes >= 1 or flush_s > 1):
+            break
+    return proc, lines
+
+
+def _finish(proc, lines):
+    lines += [line.split() for line in proc.stdout]
+    proc.wait(timeout=30)
+    return lines
+
+
+def test_kill_9_keeps_every_flushed_event_and_every_case(tmp_path):
+    path = tmp_path / "killed.mcap"
+    proc, lines = _run_until_ready(path, cases=5, flush_s=0.2, handlers=False)
+    assert in_use(path)  # the live writer holds the lock: startup recovery leaves it alone
+    assert recover_unfinished(tmp_path) == []
+    os.kill(proc.pid, signal.SIGKILL)
+    lines = _finish(proc, lines)
+    assert proc.returncode == -signal.SIGKILL
+    flushed = max(int(w[1]) for w in lines if w[0] == "flushed")
+    last_state_sent = max(int(w[1]) for w in lines if w[0] == "state")
+    assert not is_finished(path)
+
+    reports = recover_unfinished(tmp_path)
+    assert [r.path for r in reports] == [path] and reports[0].recovered
+    got = read_log(path)
+    assert got.finished and not got.problems  # now a valid, indexed file
+    messages = list(got.log_messages())
+    assert len(messages) >= flushed  # every message of every flush
+    cases = [m.payload["case_id"] for m in messages if m.topic == "/learner/case_added"]
+    assert cases == [1, 2, 3, 4, 5]
+    states = [m.payload["seq"] for m in messages if m.topic == "/tablet/state"]
+    assert states == list(range(len(states)))  # a prefix, nothing out of order or duplicated
+    assert len(states) - 1 <= last_state_sent
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_and_sigint_finish_the_file(tmp_path, signum):
+    path = tmp_path / "stopped.mcap"
+    proc, lines = _run_until_ready(path, cases=2, flush_s=5.0, handlers=True)
+    os.kill(proc.pid, signum)
+    lines = _finish(proc, lines)
+    if signum == signal.SIGTERM:
+        assert proc.returncode == -signal.SIGTERM  # still terminated by the signal, as before
+    else:
+        assert ["interrupted"] in lines and proc.returncode == 130  # KeyboardInterrupt still raised
+    assert is_finished(path)  # readable by the stock reader, nothing to recover
+    got = read_log(path)
+    assert got.finished and not got.problems
+    states = [m.payload["seq"] for m in got.log_messages({"/tablet/state"})]
+    sent = [int(w[1]) for w in lines if w[0] == "state"]
+    assert states[: len(sent)] == sent  # nothing recorded before the signal was lost
+    assert [m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})] == [1, 2]
+
+
+def test_recover_command_line_on_a_killed_log(tmp_path, capsys):
+    from app.cli import main
+
+    path = tmp_path / "cli.mcap"
+    proc, lines = _run_until_ready(path, cases=1, flush_s=0.2, handlers=False)
+    os.kill(proc.pid, signal.SIGKILL)
+    _finish(proc, lines)
+    assert main(["recover", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "recovered" in out and str(path) in out
+    assert is_finished(path)
+    assert main(["recover", str(path)]) == 0  # a finished file: nothing to do, says so
+    assert "already finished" in capsys.readouterr().out
+    assert recover(path).recovered  # recovering a finished file is harmless too
