@@ -16,10 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 try:
@@ -136,7 +135,7 @@ def _take(result: Recording, record, offset: int) -> None:
     elif isinstance(record, Chunk):
         try:
             inner = breakup_chunk(record, validate_crc=True)
-        except (CRCValidationError, McapError, ValueError) as e:
+        except Exception as e:  # CRC mismatch, undecompressible data, garbled inner records
             result.problems.append(f"{result.path}: byte {offset}: chunk skipped ({e})")
             return
         for r in inner:
