@@ -1,0 +1,333 @@
+"""The case library: every case of a task in one SQLite file, and its encoded columns in memory.
+
+Layout: one file may hold several task libraries (table `task`); every case and spec row names its task,
+so `CaseLibrary(path, "slingshot")` and `CaseLibrary(path, "other")` share a file without seeing each
+other. A case row keeps the raw problem and solution packets (XML), their encoding under the spec in
+force (JSON), the outcome (score, killed, success; NULL until revised), the provenance (source, level,
+session, time) and its kind: a `demonstration` (the teacher's) or a `trial` (the robot's own attempt,
+with the demonstration it reused). The `spec` table is the history of specs applied; the newest is the
+one in force. The journal is WAL with `synchronous=FULL` and every case is one transaction, so a
+process killed at any moment leaves every committed case readable. Changing the spec re-encodes every
+case from its raw packets in one transaction: all of it, or (when one case fails) none of it.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import sqlite3
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from learner.columns import CaseStore
+from learner.extraction import Encoder
+from learner.outcome import Outcome
+from learner.spec import Spec, parse_spec
+
+KINDS = ("demonstration", "trial")
+SCHEMA_VERSION = 1
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS task (id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL, created REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS spec (
+    id INTEGER PRIMARY KEY, task_id INTEGER NOT NULL REFERENCES task(id), xml TEXT NOT NULL,
+    applied REAL NOT NULL, cases INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS cases (
+    id INTEGER PRIMARY KEY, task_id INTEGER NOT NULL REFERENCES task(id),
+    kind TEXT NOT NULL CHECK (kind IN ('demonstration', 'trial')),
+    problem_xml TEXT NOT NULL, solution_xml TEXT NOT NULL,
+    problem TEXT NOT NULL, solution TEXT NOT NULL, spec_id INTEGER NOT NULL REFERENCES spec(id),
+    score REAL, killed INTEGER, success INTEGER,
+    source TEXT NOT NULL, level TEXT NOT NULL, session TEXT NOT NULL, created REAL NOT NULL,
+    revised REAL, reused INTEGER REFERENCES cases(id));
+CREATE INDEX IF NOT EXISTS cases_by_task ON cases (task_id, kind, id);
+"""
+
+
+class LibraryError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class Provenance:
+    source: str = "teacher"      # teacher or robot
+    level: str = ""
+    session: str = ""
+    time: float = field(default_factory=time.time)
+
+    @classmethod
+    def of(cls, value) -> "Provenance":
+        if value is None:
+            return cls()
+        if isinstance(value, Provenance):
+            return value
+        return cls(**value)
+
+
+@dataclass(frozen=True)
+class Case:
+    id: int
+    kind: str
+    problem_xml: str
+    solution_xml: str
+    problem: dict
+    solution: dict
+    outcome: Outcome | None
+    provenance: Provenance
+    reused: int | None = None
+
+
+def _json_default(value):
+    raise TypeError(f"cannot store {type(value).__name__}")
+
+
+def _encode_json(values: dict) -> str:
+    return json.dumps(values, separators=(",", ":"), default=_json_default)
+
+
+def _decode_json(text: str) -> dict:
+    # tuples come back as lists; Column.append takes either
+    return json.loads(text)
+
+
+class CaseLibrary:
+    """The cases of one task in a SQLite file (see the module doc for the layout)."""
+
+    def __init__(self, path, task: str = "default"):
+        self.path = Path(path)
+        self.task = task
+        if str(path) != ":memory:":
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._db = sqlite3.connect(str(path), check_same_thread=False, isolation_level=None)
+        self._lock = threading.RLock()
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=FULL")
+        self._db.execute("PRAGMA foreign_keys=ON")
+        self._db.execute("PRAGMA busy_timeout=5000")
+        with self._transaction():
+            for statement in _SCHEMA.split(";"):
+                if statement.strip():
+                    self._db.execute(statement)
+            self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            self._db.execute("INSERT OR IGNORE INTO task (name, created) VALUES (?, ?)", (task, time.time()))
+        self._task_id = self._db.execute("SELECT id FROM task WHERE name=?", (task,)).fetchone()[0]
+        self.spec: Spec | None = None
+        self._spec_id: int | None = None
+        self._encoder: Encoder | None = None
+        self._stores: dict[str, CaseStore] = {}
+        row = self._db.execute("SELECT id, xml FROM spec WHERE task_id=? ORDER BY id DESC LIMIT 1",
+                               (self._task_id,)).fetchone()
+        if row:
+            self._use_spec(parse_spec(row[1], source=f"{self.path} (spec {row[0]})"), row[0])
+            self._load()
+
+    # ------------------------------------------------------------ plumbing
+
+    def _transaction(self):
+        library = self
+
+        class _Tx:
+            def __enter__(self):
+                library._lock.acquire()
+                library._db.execute("BEGIN IMMEDIATE")
+
+            def __exit__(self, exc_type, exc, tb):
+                try:
+                    library._db.execute("ROLLBACK" if exc_type else "COMMIT")
+                finally:
+                    library._lock.release()
+                return False
+
+        return _Tx()
+
+    def _use_spec(self, spec: Spec, spec_id: int) -> None:
+        self.spec, self._spec_id, self._encoder = spec, spec_id, Encoder(spec)
+        self._stores = {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
+
+    def _load(self) -> None:
+        rows = self._db.execute(
+            "SELECT id, kind, problem, solution, score, killed, success, reused FROM cases "
+            "WHERE task_id=? ORDER BY id", (self._task_id,))
+        for cid, kind, p, s, score, killed, success, reused in rows:
+            outcome = None if score is None else Outcome(score, killed or 0, bool(success))
+            self._stores[kind].append(cid, _decode_json(p), _decode_json(s), outcome, reused)
+
+    def close(self) -> None:
+        with self._lock:
+            self._db.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ------------------------------------------------------------ cases
+
+    def store(self, kind: str = "demonstration") -> CaseStore:
+        """The encoded cases of one kind, in memory (live: new cases appear in it)."""
+        self._require_spec()
+        return self._stores[kind]
+
+    def _require_spec(self) -> None:
+        if self.spec is None:
+            raise LibraryError(f"library {self.path} task {self.task!r} has no feature spec yet; call reencode(spec)")
+
+    def encode(self, problem_packet, solution_packet) -> tuple[dict, dict]:
+        self._require_spec()
+        return self._encoder.problem(problem_packet), self._encoder.solution(solution_packet)
+
+    def encode_problem(self, problem_packet) -> dict:
+        self._require_spec()
+        return self._encoder.problem(problem_packet)
+
+    def add_case(self, problem_packet: str, solution_packet: str, outcome: Outcome | None = None,
+                 provenance=None, kind: str = "demonstration", reused: int | None = None) -> int:
+        """Encode and store one case in its own transaction; returns its id. A packet the spec cannot
+        encode raises `ExtractionError` (or `xmlsafe.UnsafeXmlError`) and stores nothing."""
+        if kind not in KINDS:
+            raise LibraryError(f"kind must be one of {KINDS}, not {kind!r}")
+        problem, solution = self.encode(problem_packet, solution_packet)
+        prov = Provenance.of(provenance)
+        with self._transaction():
+            cid = self._insert(kind, problem_packet, solution_packet, problem, solution, outcome, prov, reused)
+        self._stores[kind].append(cid, problem, solution, outcome, reused)
+        return cid
+
+    def add_trial(self, problem_packet, solution_packet, outcome=None, provenance=None, reused=None) -> int:
+        """A robot attempt, kept beside the demonstrations (retrieval leaves it out unless asked)."""
+        prov = Provenance.of(provenance or {"source": "robot"})
+        return self.add_case(problem_packet, solution_packet, outcome, prov, "trial", reused)
+
+    def add_cases(self, rows, kind: str = "demonstration") -> list[int]:
+        """Bulk import of (problem_packet, solution_packet, outcome, provenance) in ONE transaction (for
+        imports and benchmarks; the teaching path uses `add_case`)."""
+        encoded = [(p, s, *self.encode(p, s), o, Provenance.of(pr)) for p, s, o, pr in rows]
+        ids = []
+        with self._transaction():
+            for p, s, pe, se, o, pr in encoded:
+                ids.append(self._insert(kind, p, s, pe, se, o, pr, None))
+        for cid, (_, _, pe, se, o, _) in zip(ids, encoded):
+            self._stores[kind].append(cid, pe, se, o, None)
+        return ids
+
+    def _insert(self, kind, p_xml, s_xml, problem, solution, outcome, prov: Provenance, reused) -> int:
+        o = outcome
+        cur = self._db.execute(
+            "INSERT INTO cases (task_id, kind, problem_xml, solution_xml, problem, solution, spec_id, score, "
+            "killed, success, source, level, session, created, reused) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+            (self._task_id, kind, _text(p_xml), _text(s_xml), _encode_json(problem), _encode_json(solution),
+             self._spec_id, None if o is None else o.score, None if o is None else o.killed,
+             None if o is None else int(o.success), prov.source, prov.level, prov.session, prov.time, reused))
+        return cur.lastrowid
+
+    def revise(self, case_id: int, outcome: Outcome) -> None:
+        """Record the outcome of a case or trial (the revise step)."""
+        with self._transaction():
+            cur = self._db.execute(
+                "UPDATE cases SET score=?, killed=?, success=?, revised=? WHERE id=? AND task_id=?",
+                (outcome.score, outcome.killed, int(outcome.success), time.time(), case_id, self._task_id))
+            if cur.rowcount != 1:
+                raise LibraryError(f"no case {case_id} in task {self.task!r}")
+        for store in self._stores.values():
+            store.set_outcome(case_id, outcome)
+
+    def case(self, case_id: int) -> Case:
+        row = self._db.execute(_CASE_SELECT + " AND id=?", (self._task_id, case_id)).fetchone()
+        if row is None:
+            raise LibraryError(f"no case {case_id} in task {self.task!r}")
+        return _case(row)
+
+    def cases(self, kind: str | None = "demonstration") -> list[Case]:
+        """The cases of one kind (None: all), oldest first."""
+        if kind is None:
+            rows = self._db.execute(_CASE_SELECT + " ORDER BY id", (self._task_id,))
+        else:
+            rows = self._db.execute(_CASE_SELECT + " AND kind=? ORDER BY id", (self._task_id, kind))
+        return [_case(r) for r in rows]
+
+    def count(self, kind: str | None = None) -> int:
+        if kind is None:
+            return sum(len(s) for s in self._stores.values())
+        return len(self._stores[kind]) if self._stores else 0
+
+    def __len__(self) -> int:
+        """The number of demonstrations (trials are counted by `count("trial")`)."""
+        return self.count("demonstration")
+
+    def clear(self) -> None:
+        """Delete every case of this task (the spec history stays)."""
+        with self._transaction():
+            self._db.execute("DELETE FROM cases WHERE task_id=?", (self._task_id,))
+        if self.spec is not None:
+            self._stores = {k: CaseStore(self.spec.problem, self.spec.solution) for k in KINDS}
+
+    # ------------------------------------------------------------ specs
+
+    def reencode(self, spec: Spec) -> None:
+        """Make `spec` the one in force: re-encode every case from its raw packets and append the spec to
+        the history, in one transaction. If a case cannot be encoded, raise `ExtractionError` naming it
+        and change nothing."""
+        encoder = Encoder(spec)
+        rows = self._db.execute("SELECT id, kind, problem_xml, solution_xml, score, killed, success, reused "
+                                "FROM cases WHERE task_id=? ORDER BY id", (self._task_id,)).fetchall()
+        encoded = []
+        for cid, kind, p, s, score, killed, success, reused in rows:
+            pe = encoder.problem(p, f"case {cid} problem packet")
+            se = encoder.solution(s, f"case {cid} solution packet")
+            outcome = None if score is None else Outcome(score, killed or 0, bool(success))
+            encoded.append((cid, kind, pe, se, outcome, reused))
+        xml = spec.to_xml()
+        with self._transaction():
+            spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
+                                       (self._task_id, xml, time.time(), len(rows))).lastrowid
+            self._db.executemany("UPDATE cases SET problem=?, solution=?, spec_id=? WHERE id=?",
+                                 [(_encode_json(pe), _encode_json(se), spec_id, cid)
+                                  for cid, _, pe, se, _, _ in encoded])
+        self._use_spec(spec, spec_id)
+        for cid, kind, pe, se, outcome, reused in encoded:
+            self._stores[kind].append(cid, pe, se, outcome, reused)
+
+    def spec_history(self) -> list[tuple[int, float, str]]:
+        """(spec id, time applied, XML) of every spec this task used, oldest first."""
+        return [tuple(r) for r in self._db.execute(
+            "SELECT id, applied, xml FROM spec WHERE task_id=? ORDER BY id", (self._task_id,))]
+
+    # ------------------------------------------------------------ export
+
+    def export_csv(self, path) -> int:
+        """Write every case (one row each: provenance, outcome, encoded features) to a CSV file; returns
+        the number of rows."""
+        self._require_spec()
+        p_names, s_names = self.spec.problem_names, self.spec.solution_names
+        header = (["id", "kind", "source", "level", "session", "time", "score", "log_score", "killed",
+                   "success", "reused"] + [f"problem.{n}" for n in p_names] + [f"solution.{n}" for n in s_names])
+        cases = self.cases(kind=None)
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            for c in cases:
+                o = c.outcome
+                w.writerow([c.id, c.kind, c.provenance.source, c.provenance.level, c.provenance.session,
+                            c.provenance.time, "" if o is None else o.score, "" if o is None else o.log_score,
+                            "" if o is None else o.killed, "" if o is None else int(o.success),
+                            "" if c.reused is None else c.reused]
+                           + [json.dumps(c.problem[n]) for n in p_names]
+                           + [json.dumps(c.solution[n]) for n in s_names])
+        return len(cases)
+
+
+_CASE_SELECT = ("SELECT id, kind, problem_xml, solution_xml, problem, solution, score, killed, success, "
+                "source, level, session, created, reused FROM cases WHERE task_id=?")
+
+
+def _case(row) -> Case:
+    cid, kind, p_xml, s_xml, p, s, score, killed, success, source, level, session, created, reused = row
+    outcome = None if score is None else Outcome(score, killed or 0, bool(success))
+    return Case(cid, kind, p_xml, s_xml, _decode_json(p), _decode_json(s), outcome,
+                Provenance(source, level, session, created), reused)
+
+
+def _text(packet) -> str:
+    return packet.decode("utf-8") if isinstance(packet, bytes) else str(packet)

@@ -1,0 +1,241 @@
+"""The distance metrics a feature spec can name, in a registry users extend from Python.
+
+A metric is an elementwise, vectorised function `fn(a, b, **params) -> ndarray` returning one distance in
+[0, 1] per row; `a` and `b` broadcast (the query is one row against the whole library). What `a` and `b`
+are depends on the feature's type:
+
+- int, float, bool: float arrays of shape (n,) (bool as 0/1);
+- string: object arrays of `str` (the library calls the metric on distinct value pairs only);
+- vector: arrays of shape (n, length) (float, or object for strings);
+- pointset: `PointSets` (NaN-padded points and counts).
+
+`register_metric(name, fn, types=..., params=...)` adds one; `params` maps each parameter name to its
+default (`REQUIRED` for none). An `auto` function may fill unset parameters from the library's values
+(the range of a number, for instance) each time the learner fits.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+REQUIRED = object()  # a parameter without a default
+
+NUMBER_TYPES = frozenset({"int", "float", "bool"})
+VECTOR_NUMBER_TYPES = frozenset({"vector:int", "vector:float", "vector:bool"})
+ALL_TYPES = frozenset(NUMBER_TYPES | {"string", "pointset"} | VECTOR_NUMBER_TYPES | {"vector:string"})
+
+
+@dataclass(frozen=True)
+class PointSets:
+    """Variable-length point sets of a column: `points` (n, P, dim) padded with NaN, `counts` (n,)."""
+    points: np.ndarray
+    counts: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.counts)
+
+
+@dataclass(frozen=True)
+class Metric:
+    name: str
+    fn: Callable
+    types: frozenset
+    params: dict = field(default_factory=dict)
+    auto: Callable | None = None  # auto(values, params) -> params with the unset ones filled
+
+    def resolve(self, params: dict, values) -> dict:
+        """The full parameter set: spec values, then `auto` from the library values, then defaults."""
+        merged = {k: v for k, v in self.params.items() if v is not REQUIRED and v is not None}
+        merged.update({k: v for k, v in params.items() if v is not None})
+        if self.auto is not None:
+            merged = self.auto(values, merged)
+        return merged
+
+    def __call__(self, a, b, **params) -> np.ndarray:
+        d = np.asarray(self.fn(a, b, **params), dtype=np.float64)
+        # a user metric that strays outside [0, 1] or returns NaN is held to the contract here
+        return np.clip(np.nan_to_num(d, nan=1.0), 0.0, 1.0)
+
+
+_REGISTRY: dict[str, Metric] = {}
+
+
+def register_metric(name: str, fn: Callable, types=("float", "int"), params: dict | None = None,
+                    auto: Callable | None = None, replace: bool = False) -> Metric:
+    """Add a metric under `name` for the given feature types (see module doc); returns it."""
+    types = frozenset(types)
+    unknown = types - ALL_TYPES
+    if unknown:
+        raise ValueError(f"metric {name!r}: unknown feature type(s) {sorted(unknown)}; known: {sorted(ALL_TYPES)}")
+    if name in _REGISTRY and not replace:
+        raise ValueError(f"metric {name!r} is already registered (pass replace=True to replace it)")
+    metric = Metric(name, fn, types, dict(params or {}), auto)
+    _REGISTRY[name] = metric
+    return metric
+
+
+def get_metric(name: str) -> Metric:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown metric {name!r}; known: {', '.join(sorted(_REGISTRY))}") from None
+
+
+def metric_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+# ---------------------------------------------------------------- numbers
+
+
+def _span(lo, hi) -> float:
+    span = float(hi) - float(lo)
+    return span if span > 0 else 1.0
+
+
+def range_distance(a, b, min=0.0, max=1.0):
+    """|a - b| over the feature's range."""
+    return np.abs(np.asarray(a, float) - np.asarray(b, float)) / _span(min, max)
+
+
+def robust_range(values, params: dict) -> dict:
+    """Fill an unset min/max with the 5-95 % quantile range of the library's values (robust to one
+    outlier rescaling every distance), falling back to the full range, then to [0, 1]."""
+    if "min" in params and "max" in params:
+        return params
+    v = np.asarray(values, float).reshape(-1)
+    v = v[np.isfinite(v)]
+    lo, hi = (0.0, 1.0)
+    if v.size:
+        lo, hi = np.quantile(v, [0.05, 0.95])
+        if hi <= lo:
+            lo, hi = v.min(), v.max()
+        if hi <= lo:
+            lo, hi = lo, lo + 1.0
+    out = dict(params)
+    out.setdefault("min", float(lo))
+    out.setdefault("max", float(hi))
+    return out
+
+
+def circular_distance(a, b, period=360.0):
+    """Angular difference, the short way round, over half the period (so opposite angles are 1)."""
+    half = float(period) / 2.0
+    diff = np.mod(np.asarray(a, float) - np.asarray(b, float) + half, float(period)) - half
+    return np.abs(diff) / half
+
+
+def equality_distance(a, b):
+    """0 when equal, else 1 (any scalar type)."""
+    return (np.asarray(a) != np.asarray(b)).astype(np.float64)
+
+
+# ---------------------------------------------------------------- strings
+
+
+def levenshtein(s: str, t: str) -> int:
+    if len(s) < len(t):
+        s, t = t, s
+    prev = list(range(len(t) + 1))
+    for i, cs in enumerate(s, 1):
+        cur = [i]
+        for j, ct in enumerate(t, 1):
+            cur.append(min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (cs != ct)))
+        prev = cur
+    return prev[-1]
+
+
+def edit_distance(a, b):
+    """Levenshtein distance over the longer string's length."""
+    a, b = np.broadcast_arrays(np.asarray(a, object), np.asarray(b, object))
+    out = np.empty(a.shape, float)
+    for i, (s, t) in enumerate(zip(a.ravel(), b.ravel())):
+        longest = max(len(s), len(t))
+        out.flat[i] = levenshtein(s, t) / longest if longest else 0.0
+    return out
+
+
+# ---------------------------------------------------------------- vectors
+
+
+def hamming_distance(a, b):
+    """Share of components that differ."""
+    return np.mean(np.asarray(a) != np.asarray(b), axis=-1)
+
+
+def euclidean_distance(a, b, scale=1.0):
+    """Euclidean norm of the difference over `scale` (the distance counted as fully different)."""
+    return np.linalg.norm(np.asarray(a, float) - np.asarray(b, float), axis=-1) / float(scale)
+
+
+def vector_spread(values, params: dict) -> dict:
+    """Fill an unset scale with the norm of the per-component 5-95 % ranges."""
+    if "scale" in params:
+        return params
+    v = np.asarray(values, float)
+    scale = 1.0
+    if v.ndim == 2 and len(v):
+        lo, hi = np.nanquantile(v, [0.05, 0.95], axis=0)
+        scale = float(np.linalg.norm(hi - lo)) or 1.0
+    return {**params, "scale": scale}
+
+
+# ---------------------------------------------------------------- point sets
+
+_BLOCK = 16384  # rows per block, so the (rows, P, Q) temporaries stay a few MB
+
+
+def pointset_distance(a: PointSets, b: PointSets, scale=1.0):
+    """Symmetric chamfer distance with a cutoff: each point's distance to the nearest point of the other
+    set, capped at `scale`, averaged over each set, the two averages averaged, over `scale`. Handles
+    different counts; an empty set is 0 from an empty set and 1 from any other."""
+    n = max(len(a), len(b))
+    out = np.empty(n)
+    for start in range(0, n, _BLOCK):
+        rows = slice(start, min(n, start + _BLOCK))
+        out[rows] = _pointset_block(_rows(a, rows, n), _rows(b, rows, n), float(scale))
+    return out
+
+
+def _rows(p: PointSets, rows: slice, n: int) -> PointSets:
+    return p if len(p) == 1 and n != 1 else PointSets(p.points[rows], p.counts[rows])
+
+
+def _pointset_block(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
+    na, nb = a.counts, b.counts
+    n = max(len(na), len(nb))
+    if a.points.shape[1] == 0 or b.points.shape[1] == 0:
+        return np.where((np.broadcast_to(na, n) == 0) & (np.broadcast_to(nb, n) == 0), 0.0, 1.0)
+    pa = a.points.astype(np.float32, copy=False)
+    pb = b.points.astype(np.float32, copy=False)
+    sq = np.zeros((n, pa.shape[1], pb.shape[1]), np.float32)
+    for axis in range(pa.shape[2]):
+        diff = pa[:, :, None, axis] - pb[:, None, :, axis]
+        sq += diff * diff
+    dist = np.sqrt(sq)
+    np.nan_to_num(dist, copy=False, nan=np.inf)
+    np.minimum(dist, scale, out=dist)
+    near_a = dist.min(axis=2)  # (n, Pa): each point of a to b
+    near_b = dist.min(axis=1)  # (n, Pb)
+    mask_a = np.arange(pa.shape[1]) < np.asarray(na)[:, None]
+    mask_b = np.arange(pb.shape[1]) < np.asarray(nb)[:, None]
+    na_b, nb_b = np.broadcast_to(na, n), np.broadcast_to(nb, n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_a = np.where(mask_a, near_a, 0).sum(axis=1) / na_b
+        mean_b = np.where(mask_b, near_b, 0).sum(axis=1) / nb_b
+    d = 0.5 * (mean_a + mean_b) / scale
+    d = np.where((na_b == 0) | (nb_b == 0), 1.0, d)
+    return np.where((na_b == 0) & (nb_b == 0), 0.0, d)
+
+
+register_metric("range", range_distance, types=NUMBER_TYPES, params={"min": None, "max": None},
+                auto=robust_range)
+register_metric("circular", circular_distance, types={"int", "float"}, params={"period": 360.0})
+register_metric("equality", equality_distance, types=NUMBER_TYPES | {"string"})
+register_metric("edit", edit_distance, types={"string"})
+register_metric("hamming", hamming_distance, types=VECTOR_NUMBER_TYPES | {"vector:string"})
+register_metric("euclidean", euclidean_distance, types={"vector:int", "vector:float"},
+                params={"scale": None}, auto=vector_spread)
+register_metric("pointset", pointset_distance, types={"pointset"}, params={"scale": REQUIRED})

@@ -1,0 +1,266 @@
+"""Retrieval strategies with one scikit-learn-like interface: `fit(store)` on the library's encoded
+cases, then `query(problem, k)`.
+
+- `AdaptiveRetriever`: weights learned by `weights.WeightLearner` (the paper's proposed method);
+- `KNNRetriever`: equal weights;
+- `RandomRetriever`: k cases uniformly at random.
+
+A query computes each feature's metric once over the whole store (vectorised), sums them with the
+weights and selects the k smallest in linear time, breaking ties at random with the seeded generator.
+The store is live: cases added after `fit` are retrieved at once, with the weights of the last fit.
+A fit builds a new model and swaps it in whole, so a fit in a worker thread never disturbs queries.
+"""
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+
+import numpy as np
+
+from learner import metrics
+from learner.columns import CaseStore, make_column
+from learner.weights import WeightFit, WeightLearner
+
+MAX_ANCHORS = 400            # cases whose neighbourhoods the weight fit regresses on
+MAX_PAIR_ELEMENTS = 8_000_000  # anchors x candidates x features held in memory by one fit
+_ANCHOR_BLOCK = 64
+
+
+class EmptyLibraryError(LookupError):
+    pass
+
+
+@dataclass(frozen=True)
+class Retrieval:
+    case_ids: tuple             # nearest first
+    distances: tuple            # weighted distance sum_k w_k d_k of each
+    feature_distances: np.ndarray  # (k, K) per-feature distances, in spec order
+    weights: dict               # feature name -> weight used
+    confidence: float           # g-hat: predicted error (solution distance) of the solution reused
+    strategy: str
+    rows: np.ndarray            # rows in the store (internal)
+
+
+class FeatureSpace:
+    """The metrics of a spec's features with their parameters resolved on a store (auto ranges)."""
+
+    def __init__(self, spec, store: CaseStore):
+        self.problem = [(f, metrics.get_metric(f.metric)) for f in spec.problem]
+        self.solution = [(f, metrics.get_metric(f.metric)) for f in spec.solution]
+        self.params = {f.name: m.resolve(f.metric_params, store.problem[f.name].auto_values())
+                       for f, m in self.problem}
+        self.solution_params = {f.name: m.resolve(f.metric_params, store.solution[f.name].auto_values())
+                                for f, m in self.solution}
+        w = np.array([f.weight for f, _ in self.solution], float)
+        self.solution_weights = w / w.sum() if w.sum() > 0 else np.full(len(w), 1.0 / max(len(w), 1))
+
+    def query_distances(self, query_cols: dict, store: CaseStore, rows) -> np.ndarray:
+        """(n, K) distances of one query to the given rows of the store."""
+        return np.stack([query_cols[f.name].distance(m, self.params[f.name], 0, store.problem[f.name], rows)
+                         for f, m in self.problem], axis=1)
+
+    def pair_distances(self, a: CaseStore, rows_a, b: CaseStore, rows_b) -> np.ndarray:
+        """(N, K) distances between a[rows_a[i]] and b[rows_b[i]]."""
+        return np.stack([a.problem[f.name].distance(m, self.params[f.name], rows_a, b.problem[f.name], rows_b)
+                         for f, m in self.problem], axis=1)
+
+    def solution_distances(self, store: CaseStore, rows_a, rows_b) -> np.ndarray:
+        """(N,) the spec's solution distance: the weighted mean of the solution features' metrics."""
+        total = np.zeros(len(rows_a))
+        for (f, m), share in zip(self.solution, self.solution_weights):
+            col = store.solution[f.name]
+            total += share * col.distance(m, self.solution_params[f.name], rows_a, col, rows_b)
+        return total
+
+
+def query_columns(spec, problem: dict) -> dict:
+    """One encoded problem as one-row columns, to run the metrics against the store."""
+    cols = {}
+    for f in spec.problem:
+        col = make_column(f)
+        col.append(problem[f.name])
+        cols[f.name] = col
+    return cols
+
+
+def top_k(s: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of the k smallest scores, nearest first; equal scores in random order (linear time)."""
+    n = len(s)
+    k = min(k, n)
+    if k == 0:
+        return np.zeros(0, np.int64)
+    kth = np.partition(s, k - 1)[k - 1]
+    tol = 1e-12 * max(1.0, abs(float(kth)))
+    below = np.flatnonzero(s < kth - tol)
+    tied = np.flatnonzero(np.abs(s - kth) <= tol)
+    chosen = np.concatenate([below, rng.choice(tied, k - len(below), replace=False)])
+    order = rng.permutation(len(chosen))  # random order among equal scores, then a stable sort
+    chosen = chosen[order]
+    return chosen[np.argsort(s[chosen], kind="stable")]
+
+
+@dataclass(frozen=True)
+class _Model:
+    space: FeatureSpace
+    fit: WeightFit
+    store: CaseStore
+
+
+class Retriever(abc.ABC):
+    """Base of the strategies; subclasses define `_fit_weights`."""
+    strategy = "base"
+
+    def __init__(self, spec, k: int | None = None, seed: int = 0, max_anchors: int = MAX_ANCHORS):
+        self.spec = spec
+        self.k = k or spec.k
+        self.rng = np.random.default_rng(seed)
+        self.max_anchors = max_anchors
+        self.learner = WeightLearner([f.learned for f in spec.problem],
+                                     [0.0 if f.weight is None else f.weight for f in spec.problem], seed=seed)
+        self.model_: _Model | None = None
+
+    @property
+    def weights_(self) -> dict:
+        model = self._model()
+        return dict(zip(self.spec.problem_names, map(float, model.fit.weights)))
+
+    def fit(self, store: CaseStore, trials: CaseStore | None = None) -> "Retriever":
+        space = FeatureSpace(self.spec, store)
+        n = len(store)
+        previous = self.model_.fit if self.model_ is not None else None
+        self.model_ = _Model(space, self._fit_weights(space, store, trials, n, previous), store)
+        return self
+
+    def _model(self) -> _Model:
+        if self.model_ is None:
+            raise RuntimeError(f"{type(self).__name__} is not fitted; call fit(store) first")
+        return self.model_
+
+    def _sample(self, n: int, K: int) -> tuple[np.ndarray, np.ndarray]:
+        """Anchor rows and candidate rows for a fit, within the memory budget (linear in n)."""
+        m = min(n, self.max_anchors)
+        c = min(n, max(m, MAX_PAIR_ELEMENTS // max(1, m * K)))
+        anchors = np.sort(self.rng.choice(n, m, replace=False))
+        cands = np.arange(n) if c == n else np.sort(self.rng.choice(n, c, replace=False))
+        return anchors, cands
+
+    def _pair_tensors(self, space: FeatureSpace, store: CaseStore, anchors, cands):
+        m, c, K = len(anchors), len(cands), len(space.problem)
+        D = np.empty((m, c, K), np.float32)
+        Y = np.empty((m, c), np.float32)
+        for start in range(0, m, _ANCHOR_BLOCK):
+            block = anchors[start:start + _ANCHOR_BLOCK]
+            I, J = np.repeat(block, c), np.tile(cands, len(block))
+            D[start:start + len(block)] = space.pair_distances(store, I, store, J).reshape(len(block), c, K)
+            Y[start:start + len(block)] = space.solution_distances(store, I, J).reshape(len(block), c)
+        return D, Y
+
+    @abc.abstractmethod
+    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+        """The weights (and calibration) of this strategy on the store's first n cases."""
+
+    def query(self, problem: dict, k: int | None = None) -> Retrieval:
+        """The k cases nearest to an encoded problem (feature name -> value)."""
+        model = self._model()
+        store = model.store
+        n = len(store)
+        if n == 0:
+            raise EmptyLibraryError("the library has no cases to retrieve from")
+        k = min(k or self.k, n)
+        rows, d, s = self._select(model, query_columns(self.spec, problem), n, k)
+        w = model.fit.weights
+        confidence = float(np.mean(model.fit.predicted_error(s))) if len(s) else 1.0
+        ids = store.ids
+        return Retrieval(case_ids=tuple(int(ids[r]) for r in rows), distances=tuple(map(float, s)),
+                         feature_distances=d, weights=dict(zip(self.spec.problem_names, map(float, w))),
+                         confidence=confidence, strategy=self.strategy, rows=rows)
+
+    def _select(self, model, qcols, n, k):
+        d_all = model.space.query_distances(qcols, model.store, slice(0, n))
+        s_all = d_all @ model.fit.weights
+        rows = top_k(s_all, k, self.rng)
+        return rows, d_all[rows], s_all[rows]
+
+
+class KNNRetriever(Retriever):
+    """Equal weights on every feature (fixed weights as given): the paper's k-NN robot."""
+    strategy = "knn"
+
+    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+        if n < 2:
+            return WeightFit(weights=self.learner.equal, n_cases=n)
+        anchors, cands = self._sample(n, len(space.problem))
+        D, Y = self._pair_tensors(space, store, anchors, cands)
+        return self.learner.equal_fit(D, Y, anchors, cands, n)
+
+
+class AdaptiveRetriever(Retriever):
+    """Weights learned from the demonstrations (F1), or with the robot's trials too (F2)."""
+    strategy = "adaptive"
+
+    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+        if n < 2:
+            return WeightFit(weights=self.learner.equal, n_cases=n)
+        anchors, cands = self._sample(n, len(space.problem))
+        D, Y = self._pair_tensors(space, store, anchors, cands)
+        extra = None
+        if self.spec.target == "reuse-outcome" and trials is not None:
+            extra = reuse_outcome_pairs(space, store, trials)
+        return self.learner.fit(D, Y, anchors, cands, warm=previous, extra=extra, n_cases=n)
+
+
+class RandomRetriever(Retriever):
+    """k cases uniformly at random (the paper's random robot). Distances are reported with equal
+    weights; the confidence is the mean solution distance between random pairs."""
+    strategy = "random"
+
+    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+        if n < 2:
+            return WeightFit(weights=self.learner.equal, n_cases=n)
+        I = self.rng.integers(0, n, 512)
+        J = self.rng.integers(0, n, 512)
+        keep = I != J
+        y = space.solution_distances(store, I[keep], J[keep])
+        return WeightFit(weights=self.learner.equal, calibration=(float(np.mean(y)) if len(y) else 0.0, 0.0),
+                         n_cases=n)
+
+    def _select(self, model, qcols, n, k):
+        rows = self.rng.choice(n, k, replace=False)
+        d = model.space.query_distances(qcols, model.store, rows)
+        return rows, d, d @ model.fit.weights
+
+
+def reuse_outcome_pairs(space: FeatureSpace, store: CaseStore, trials: CaseStore):
+    """F2's extra regression pairs: (d(trial problem, reused demonstration), 1 - utility of the trial's
+    outcome), utility being log10(1 + score) over the best in the library, or success when no score
+    was ever positive."""
+    reused, outcomes = trials.reused, trials.outcomes
+    known = np.flatnonzero((reused >= 0) & np.isfinite(outcomes[:, 0]))
+    pos = {int(cid): row for row, cid in enumerate(store.ids)}
+    pairs = [(t, pos[int(reused[t])]) for t in known if int(reused[t]) in pos]
+    if not pairs:
+        return None
+    t_rows = np.array([p[0] for p in pairs])
+    j_rows = np.array([p[1] for p in pairs])
+    d = space.pair_distances(trials, t_rows, store, j_rows)
+    log_scores = np.log10(1.0 + np.maximum(np.concatenate([outcomes[:, 0], store.outcomes[:, 0]]), 0.0))
+    best = np.nanmax(log_scores) if np.isfinite(log_scores).any() else 0.0
+    o = outcomes[t_rows]
+    utility = np.log10(1.0 + np.maximum(o[:, 0], 0.0)) / best if best > 0 else np.nan_to_num(o[:, 2])
+    return d, 1.0 - np.clip(utility, 0.0, 1.0)
+
+
+STRATEGY_CLASSES = {"adaptive": AdaptiveRetriever, "knn": KNNRetriever, "random": RandomRetriever}
+
+
+def make_retriever(spec, strategy: str | None = None, k: int | None = None, seed: int = 0) -> Retriever:
+    strategy = strategy or spec.strategy
+    try:
+        cls = STRATEGY_CLASSES[strategy]
+    except KeyError:
+        raise ValueError(f"unknown retrieval strategy {strategy!r}; known: {', '.join(STRATEGY_CLASSES)}") from None
+    return cls(spec, k=k, seed=seed)
+
+
+__all__ = ["AdaptiveRetriever", "KNNRetriever", "RandomRetriever", "Retrieval", "EmptyLibraryError",
+           "make_retriever", "top_k", "FeatureSpace"]
