@@ -35,7 +35,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
 from app.log_summary import Tally
-from app.recorder_topics import LOG_FORMAT_VERSION, topic
+from app.recorder_topics import LOG_FORMAT_VERSION, TOPICS, topic
 
 try:  # POSIX advisory locks; without them a live file is recognised only by its name being ours
     import fcntl
@@ -269,6 +269,27 @@ class Recorder:
             base.setdefault(name, {}).update({str(k): str(v) for k, v in values.items()})
         for name, values in base.items():
             self._writer.add_metadata(name, values)
+
+
+def attach_recorder(session, recorder: Recorder, robot_stream=None):
+    """Record everything `session` publishes (its `subscribe(callback)` hook, topics of
+    `app.recorder_topics`). Joint states arrive as `{"names": [...], "positions": [...]}` and are recorded
+    as `foxglove.JointStates` plus `/tf` from the robot's kinematics. Returns the unsubscribe function."""
+    from app.recorder_tf import RobotStream
+
+    stream = robot_stream or RobotStream(recorder)
+    unknown: set[str] = set()
+
+    def on_event(name: str, payload: dict) -> None:
+        if name == "/robot/joint_states" and "names" in payload:
+            stream.update(dict(zip(payload["names"], map(float, payload["positions"]))))
+        elif name in TOPICS:
+            recorder.record(name, payload)
+        elif name not in unknown:  # say it once, not at 30 Hz
+            unknown.add(name)
+            log.warning("recorder: session topic %s is not a recording topic; not recorded", name)
+
+    return session.subscribe(on_event)
 
 
 def install_shutdown(recorder: Recorder, signals: Iterable[int] = (signal.SIGTERM, signal.SIGINT)) -> None:

@@ -266,3 +266,26 @@ def test_robot_stream_rates(tmp_path):
         assert stream.update({**SITTING_POSE, "r_el": -0.7})
     got = read_log(tmp_path / "r.mcap")
     assert [m.topic for m in got.log_messages({"/tf", "/robot/joint_states"})].count("/tf") == 3
+
+
+def test_attach_recorder_records_what_the_session_publishes(tmp_path):
+    from app.events import EventBus
+    from app.recorder import attach_recorder
+
+    bus = EventBus()
+    path = tmp_path / "bus.mcap"
+    rec = Recorder(path, session_id="bus")
+    unsubscribe = attach_recorder(bus, rec)
+    ex = example_payloads()
+    bus.publish("/session/mode", ex["/session/mode"])
+    bus.publish("/robot/joint_states", {"names": list(SITTING_POSE), "positions": list(SITTING_POSE.values())})
+    bus.publish("/learner/case_added", ex["/learner/case_added"])
+    bus.publish("/not/a/topic", {"x": 1})  # ignored (with one warning), never a crash
+    assert bus.flush()
+    unsubscribe()
+    bus.close()
+    rec.close()
+    topics = [m.topic for m in read_log(path).log_messages()]
+    assert topics == ["/session/mode", "/robot/joint_states", "/tf", "/learner/case_added", "/learner/metrics"]
+    joints = next(read_log(path).log_messages({"/robot/joint_states"})).payload["joints"]
+    assert {j["name"]: j["position"] for j in joints} == pytest.approx(SITTING_POSE)

@@ -1,0 +1,166 @@
+"""The recorder's part of `teachpad bench speed`: what recording costs the app and what a crash loses.
+
+- the producer-side cost of `record()` per message kind (what the 30 Hz loop and the event thread pay);
+- the whole CPU cost (caller and writer thread) of a realistic session stream per 30 Hz frame, as a share
+  of the frame period: the recording overhead on the app's frame time (target < 5 %);
+- what kill -9 loses: a real subprocess records the stream, is killed at a random moment, the file is
+  recovered, and the loss is the time between the last message it recorded and the last one recovered;
+- recovery speed and the file size per session hour.
+The app includes `section` among its bench sections (bench cannot import the app).
+"""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+FRAME_HZ = 30.0
+STATE_EVERY = 3  # state packets at 10 Hz
+KILL_RUNS = 5
+STATE_XML = ("<state seq='{seq}' time='1.0' level='01-direct' levelIndex='0' attempt='1' score='0' birdsLeft='3' "
+             "pigsLeft='2' phase='aiming'><slingshot x='-8.0' y='-2.5' anchorX='-8.15' anchorY='-1.7'/><birds>"
+             + "".join(f"<bird id='bird{i}' type='BirdRed' state='waiting' x='-9.{i}' y='-3.2'/>" for i in range(3))
+             + "</birds><pigs>" + "".join(f"<pig id='pig{i}' type='BasicSmall' x='{4 + i}.0' y='-3.27' angle='0.0' "
+                                         f"health='1.0'/>" for i in range(2))
+             + "</pigs><blocks>" + "".join(f"<block id='block{i}' type='RectFat' material='wood' x='5.{i}' y='-2.7' "
+                                           f"angle='90.0' health='0.8'/>" for i in range(12)) + "</blocks></state>")
+CASE = {"case_id": 1, "library_size": 1, "state_xml": STATE_XML, "touch_xml": "<touch/>",
+        "provenance": {"source": "teacher", "level": "01-direct", "session": "bench", "time": 0.0}}
+
+
+def _frame(rec, transforms, i: int) -> None:
+    """What one 30 Hz frame of a session gives the recorder when Darwin moves all the time (the worst
+    case: joint states and /tf every frame, a state packet every third)."""
+    from robot.model import SITTING_POSE
+
+    q = {**SITTING_POSE, "r_el": -0.5 - 0.3 * ((i % 60) / 60.0)}
+    t = rec.now_ns()
+    rec.record("/robot/joint_states", transforms.joint_states(q, t), t)
+    rec.record("/tf", transforms.frame_transforms(q, t), t)
+    if i % STATE_EVERY == 0:
+        rec.record("/tablet/state", {"seq": i, "xml": STATE_XML.format(seq=i), "phase": "aiming"})
+
+
+def _per_call(fn, n: int) -> float:
+    t0 = time.perf_counter()
+    for i in range(n):
+        fn(i)
+    return (time.perf_counter() - t0) / n
+
+
+def section():
+    from bench.speed import Measurement
+    from app.log_reader import read_log, recover
+    from app.recorder import Recorder
+    from app.recorder_tf import RobotTransforms
+
+    out: list[Measurement] = []
+    sec = "recorder"
+    with tempfile.TemporaryDirectory() as d:
+        tr = RobotTransforms()
+        with Recorder(Path(d) / "calls.mcap", session_id="bench") as rec:
+            state = _per_call(lambda i: rec.record("/tablet/state", {"seq": i, "xml": STATE_XML}), 2000)
+            from robot.model import SITTING_POSE
+
+            tf = _per_call(lambda i: rec.record("/tf", tr.frame_transforms(SITTING_POSE, i)), 500)
+            case = _per_call(lambda i: rec.record("/learner/case_added", {**CASE, "case_id": i}), 100)
+        out += [Measurement(sec, "record() of a state packet (caller)", state * 1e6, "us"),
+                Measurement(sec, "record() of /tf, FK included (caller)", tf * 1e6, "us"),
+                Measurement(sec, "record() of a case, until flushed (caller)", case * 1e3, "ms")]
+
+        frames = 900  # 30 s of session
+        with Recorder(Path(d) / "stream.mcap", session_id="bench") as rec:
+            cpu0, wall0 = time.process_time(), time.perf_counter()
+            for i in range(frames):
+                _frame(rec, tr, i)
+            rec.close()  # the writer thread's work is part of the cost
+            cpu = time.process_time() - cpu0
+            wall = time.perf_counter() - wall0
+        size = (Path(d) / "stream.mcap").stat().st_size
+        per_frame = cpu / frames
+        out += [Measurement(sec, "CPU per 30 Hz frame, Darwin moving (all threads)", per_frame * 1e3, "ms",
+                            note=f"wall {wall / frames * 1e3:.2f} ms"),
+                Measurement(sec, "recording overhead on the 33.3 ms frame", 100 * per_frame * FRAME_HZ, "%",
+                            target="< 5 %"),
+                Measurement(sec, "file size per session hour, Darwin moving", size / (frames / FRAME_HZ) * 3600 / 1e6,
+                            "MB")]
+
+        runs = [kill9_loss(Path(d) / f"killed{i}.mcap", seed=i) for i in range(KILL_RUNS)]
+        lost = sorted(r["lost_s"] for r in runs)
+        out += [Measurement(sec, f"kill -9: time lost, median of {KILL_RUNS} kills", statistics.median(lost) * 1e3,
+                            "ms", target="<= 1000 ms", note=f"worst {lost[-1] * 1e3:.0f} ms; "
+                            f"{sum(r['lost_messages'] for r in runs)} of {sum(r['sent'] for r in runs)} messages, "
+                            f"{sum(r['cases_lost'] for r in runs)} of {sum(r['cases'] for r in runs)} cases lost"),
+                Measurement(sec, "kill -9: recovery of the killed file", statistics.median(
+                    r["recover_s"] for r in runs) * 1e3, "ms")]
+
+        big = Path(d) / "big.mcap"
+        with Recorder(big, session_id="bench", flush_interval_s=3600) as rec:
+            for i in range(20000):
+                rec.record("/tablet/state", {"seq": i, "xml": STATE_XML.format(seq=i)})
+        data = big.read_bytes()
+        big.write_bytes(data[: len(data) - 200])  # footer and summary gone
+        t0 = time.perf_counter()
+        report = recover(big)
+        dt = time.perf_counter() - t0
+        if not report.recovered or len(read_log(big).messages) != 20000:
+            raise RuntimeError(f"recovery benchmark lost messages: {report.describe()}")
+        out.append(Measurement(sec, "recovery of 20k state packets", 20000 / dt / 1e3, "k msg/s",
+                               note=f"{len(data) / 1e6:.1f} MB in {dt:.2f} s"))
+    return out
+
+
+CHILD = """
+import sys
+from app.recorder import Recorder
+from app.recorder_speed import CASE, _frame
+from app.recorder_tf import RobotTransforms
+rec = Recorder(sys.argv[1], session_id="killed")
+tr = RobotTransforms()
+i = 0
+while True:
+    _frame(rec, tr, i)
+    if i % 45 == 0:
+        rec.record("/learner/case_added", {**CASE, "case_id": i // 45 + 1})
+    sys.stdout.write(f"{i} {rec.now_ns()} {i // 45 + 1}\\n")
+    sys.stdout.flush()
+    i += 1
+    t = (i / 30.0) - (rec.now_ns() - rec._t0_wall) / 1e9
+    if t > 0:
+        import time; time.sleep(t)
+"""
+
+
+def kill9_loss(path: Path, seed: int | None = None) -> dict:
+    """Run a recording subprocess at the app's rates, kill -9 it 2-4 s in, recover, measure the loss."""
+    from app.log_reader import read_log, recover
+
+    frames = random.Random(seed).randint(60, 120)
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path)], stdout=subprocess.PIPE, text=True)
+    last = None
+    for line in proc.stdout:
+        last = line.split()
+        if int(last[0]) >= frames:
+            break
+    os.kill(proc.pid, signal.SIGKILL)
+    for line in proc.stdout:  # anything it managed to say before it died
+        last = line.split()
+    proc.wait()
+    sent_frames, sent_t, cases = int(last[0]) + 1, int(last[1]), int(last[2])
+    t0 = time.perf_counter()
+    report = recover(path)
+    recover_s = time.perf_counter() - t0
+    got = read_log(path)
+    recovered_t = got.messages[-1].log_time if got.messages else 0
+    recorded_cases = {m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})}
+    sent_messages = sent_frames * 2 + -(-sent_frames // STATE_EVERY) + 2 * cases  # tf+joints, states, case+metrics
+    return {"lost_s": max(0.0, (sent_t - recovered_t) / 1e9), "sent": sent_messages,
+            "lost_messages": max(0, sent_messages - len(got.messages)), "cases": cases,
+            "cases_lost": len(set(range(1, cases + 1)) - recorded_cases), "recover_s": recover_s,
+            "recovered": report.recovered}
