@@ -7,6 +7,7 @@ import argparse
 import sys
 
 from app import log_cli
+from app import serve_cli
 from bench import cli as bench_cli
 from learner import cli as learner_cli
 from robot import cli as robot_cli
@@ -22,14 +23,22 @@ def build_parser() -> argparse.ArgumentParser:
     tablet_cli.register(sub)
     learner_cli.register(sub)
     robot_cli.register(sub)
-    bench_cli.register(sub)
+    bench_cli.register(sub, extra_speed_sections=_app_speed_sections)
     log_cli.register(sub)
+    serve_cli.register(sub)
     return parser
+
+
+def _app_speed_sections() -> dict:
+    from app import speed
+
+    return {"app": speed.section}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parser.parse_args(argv or ["serve"])  # `teachpad` alone starts the workstation
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

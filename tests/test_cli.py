@@ -2,12 +2,12 @@
 import subprocess
 import sys
 
-from app.cli import main
+from app.cli import build_parser, main
 
 
-def test_help_lists_commands(capsys):
-    assert main([]) == 0
-    assert "bench" in capsys.readouterr().out
+def test_help_lists_commands():
+    help_text = build_parser().format_help()  # `teachpad` alone starts the workstation, so no main([])
+    assert "bench" in help_text and "serve" in help_text
 
 
 def test_bench_speed_rejects_unknown_section(capsys):

@@ -1,0 +1,151 @@
+"""Darwin in the session: plays his motions at the loop's rate (a touch on the tablet planned by
+robot.gesture, the retreat after an interruption, emotion gestures of robot.behaviour), turns his head
+toward what he watches, and reports the moments the session acts on: `first-frame` (the first motion
+frame of a new touch), `touch-down` (his finger reaches the screen), `lift` (it leaves: the drag is
+delivered to the tablet) and `done`."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app import tablet_space
+from robot import behaviour, gesture, ik
+from robot.model import SITTING_POSE, DarwinModel
+from robot.scene import Scene as Room
+
+REACTION_SECONDS = 1.5   # Darwin's reaction plays this long before his next turn starts
+
+
+@dataclass
+class Reaction:
+    event: str
+    emotion: str
+    speech: str
+    gesture: str
+
+
+class MotionPlayer:
+    def __init__(self, room: Room, model: DarwinModel | None = None):
+        self.room = room
+        self.model = model or DarwinModel()
+        self._joints = dict(SITTING_POSE)
+        self._traj = None            # the touch or retreat trajectory being played
+        self._kind = ""
+        self._t = 0.0
+        self._fired: set[str] = set()
+        self._gesture = None
+        self._gesture_t = 0.0
+        self._drag_px = None
+        self._motion_id = 0
+
+    # ---- state ----------------------------------------------------------------------------------
+    @property
+    def moving(self) -> bool:
+        return self._traj is not None or self._gesture is not None
+
+    def joints(self) -> dict[str, float]:
+        return dict(self._joints)
+
+    def finger_world(self) -> np.ndarray:
+        tip = self.model.fk("right", [self._joints[n] for n in ("r_sho_pitch", "r_sho_roll", "r_el")])
+        return self.room.torso_to_world(tip)
+
+    def finger_px(self) -> tuple[float, float]:
+        return tablet_space.world_to_px(self.room.tablet, self.finger_world())
+
+    def finger_on_screen(self) -> bool:
+        t = self._traj
+        return t is not None and self._kind == "touch" and t.t_touch_down <= self._t < t.t_lift
+
+    def drag_seconds(self) -> float:
+        t = self._traj
+        return float(t.t_lift - t.t_touch_down) if t is not None else 0.0
+
+    # ---- commands -------------------------------------------------------------------------------
+    def touch(self, start_px, end_px) -> dict:
+        """Plan and start the drag from `start_px` to `end_px`; returns the motion (for observers)."""
+        traj = gesture.plan_touch(tablet_space.px_to_uv(start_px), tablet_space.px_to_uv(end_px))
+        self._start(traj, "touch")
+        self._drag_px = (tuple(start_px), tuple(end_px))
+        return self._describe(traj, "touch", start_px, end_px, cancelled=False)
+
+    def retreat(self) -> dict:
+        """Stop the touch at once and take the arm back to rest."""
+        if self._traj is None or self._kind != "touch":
+            return self._describe(None, "retreat", None, None, cancelled=True)
+        traj = self._traj.cancel(self._t)
+        self._start(traj, "retreat")
+        return self._describe(traj, "retreat", None, None, cancelled=True)
+
+    def watch(self, px) -> None:
+        """Look at a point of the screen (the teacher's finger) while not playing a motion."""
+        if self._traj is None:
+            pan, tilt = ik.look_at(self.room.world_to_torso(tablet_space.px_to_world(self.room.tablet, px)),
+                                   self.model)
+            self._joints.update(head_pan=pan, head_tilt=tilt)
+
+    def gesture(self, event: str) -> None:
+        if self._traj is None:
+            self._gesture = behaviour.gesture_for(event)
+            self._gesture_t = 0.0
+
+    def line_for(self, event: str) -> str:
+        return behaviour.speech_for(event)
+
+    def react(self, who: str, result) -> Reaction | None:
+        """Darwin's reaction to a resolved shot: emotion, speech line and gesture (played now)."""
+        event = behaviour.event_for_shot(who, won=result.won, lost=result.lost,
+                                         pigs_killed=result.pigs_killed, score_gained=result.score_gained)
+        r = behaviour.react(event)
+        self.gesture(event)
+        return Reaction(event, r.emotion, r.speech, r.gesture)
+
+    def reaction_seconds(self) -> float:
+        return REACTION_SECONDS
+
+    # ---- playing --------------------------------------------------------------------------------
+    def advance(self, dt: float) -> list[str]:
+        """Move on by `dt` seconds; the moments passed (first-frame, touch-down, lift, done)."""
+        out: list[str] = []
+        if self._traj is not None:
+            if "first-frame" not in self._fired:
+                self._fired.add("first-frame")
+                out.append("first-frame")
+            else:
+                self._t += dt
+            traj = self._traj
+            self._joints.update(traj.sample(min(self._t, traj.duration)))
+            if self._kind == "touch":
+                for name, at in (("touch-down", traj.t_touch_down), ("lift", traj.t_lift)):
+                    if self._t >= at and name not in self._fired:
+                        self._fired.add(name)
+                        out.append(name)
+            if self._t >= traj.duration:
+                self._traj = None
+                out.append("done")
+        elif self._gesture is not None:
+            self._gesture_t += dt
+            self._joints.update(self._gesture.sample(min(self._gesture_t, self._gesture.duration)))
+            if self._gesture_t >= self._gesture.duration:
+                self._gesture = None
+        return out
+
+    def _start(self, traj, kind: str) -> None:
+        self._traj, self._kind, self._t = traj, kind, 0.0
+        self._fired = set()
+        self._gesture = None
+        self._motion_id += 1
+
+    def _describe(self, traj, kind, start_px, end_px, cancelled: bool) -> dict:
+        names = list(self._joints)
+        if traj is None:
+            times, positions = [], []
+        else:
+            times = [float(t) for t in np.linspace(0.0, traj.duration, 31)]
+            positions = [[float(traj.sample(t).get(n, self._joints[n])) for n in names] for t in times]
+        return {"motion_id": self._motion_id, "kind": kind, "arm": "right",
+                "start_px": list(start_px or []), "end_px": list(end_px or []), "joint_names": names,
+                "times": times, "positions": positions,
+                "touch_down_t": float(traj.t_touch_down) if kind == "touch" else None,
+                "lift_t": float(traj.t_lift) if kind == "touch" else None, "cancelled": cancelled}

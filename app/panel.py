@@ -1,0 +1,303 @@
+"""The control panel: session (mode, level, Darwin's turn, settings), learner (strategy, k, reuse, the
+case library as a table, plots of the learned weights (the paper's Fig. 7), of the last retrieval
+(Fig. 8) and of the library's growth and Darwin's scores), the feature spec editor (Check / Apply,
+errors with line:col, load / save) and the library (new, open, export CSV, clear with confirmation).
+
+Plots are drawn with matplotlib on the session's slow lane only when their data changed, so the 30 Hz
+loop never waits for them. `Panel.refresh()` runs from the loop when `session.revision` moved on.
+"""
+from __future__ import annotations
+
+import html
+import io
+import math
+import re
+import threading
+from pathlib import Path
+
+import numpy as np
+import viser
+from matplotlib.figure import Figure
+from PIL import Image
+
+from app.session import MODE_LABELS, MODES, Session
+
+CASE_ROWS = 25
+PLOT_SIZE = (4.2, 2.6)
+
+
+class Panel:
+    def __init__(self, server: viser.ViserServer, session: Session, on_tablet_view):
+        self.server = server
+        self.session = session
+        self._seen_revision = -1
+        self._plot_key = None
+        self._plot_lock = threading.Lock()
+        gui = server.gui
+        gui.configure_theme(control_width="large", dark_mode=False)
+        self.status = gui.add_markdown("")
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Play"):
+            self._play_tab(gui, on_tablet_view)
+        with tabs.add_tab("Learner"):
+            self._learner_tab(gui)
+        with tabs.add_tab("Spec"):
+            self._spec_tab(gui)
+        with tabs.add_tab("Library"):
+            self._library_tab(gui)
+        self.refresh()
+
+    # ---- tabs ---------------------------------------------------------------------------------
+    def _play_tab(self, gui, on_tablet_view) -> None:
+        s = self.session
+        self.mode = gui.add_dropdown("Mode", tuple(MODE_LABELS[m] for m in MODES), MODE_LABELS[s.mode])
+        self.mode.on_update(lambda e: s.set_mode(MODES[list(MODE_LABELS.values()).index(self.mode.value)]))
+        self.level = gui.add_dropdown("Level", self._level_names(), self._level_names()[s.level_index])
+        self.level.on_update(lambda e: self._choose_level())
+        gui.add_button("Restart level").on_click(lambda e: s.restart_level())
+        gui.add_button("Next level").on_click(lambda e: s.next_level())
+        gui.add_button("Darwin, your turn").on_click(lambda e: s.start_darwin_turn())
+        gui.add_button("Tablet view").on_click(lambda e: on_tablet_view(e.client))
+        gui.add_button("Teacher view").on_click(lambda e: on_tablet_view(e.client, teacher=True))
+        self.turn_after = gui.add_checkbox("Darwin plays after each demonstration", s.settings.turn_after_demo)
+        self.turn_after.on_update(lambda e: setattr(s.settings, "turn_after_demo", self.turn_after.value))
+        self.ask_help = gui.add_checkbox("Ask for help when unsure", s.settings.ask_for_help)
+        self.ask_help.on_update(lambda e: setattr(s.settings, "ask_for_help", self.ask_help.value))
+        self.help_threshold = gui.add_slider("Unsure above predicted error", 0.0, 1.0, 0.01,
+                                             s.settings.help_threshold)
+        self.help_threshold.on_update(lambda e: setattr(s.settings, "help_threshold", self.help_threshold.value))
+        self.conversation = gui.add_markdown("")
+
+    def _learner_tab(self, gui) -> None:
+        from learner.spec import REUSE_METHODS, STRATEGIES
+
+        s = self.session
+        self.strategy = gui.add_dropdown("Strategy", STRATEGIES, s.learner.strategy,
+                                         hint="adaptive = Robot A, knn = Robot B, random = Robot C")
+        self.strategy.on_update(lambda e: s.set_learner(strategy=self.strategy.value))
+        self.k = gui.add_number("k", s.learner.k, min=1, max=20, step=1)
+        self.k.on_update(lambda e: s.set_learner(k=int(self.k.value)))
+        self.reuse = gui.add_dropdown("Reuse", REUSE_METHODS, s.learner.spec.reuse)
+        self.reuse.on_update(lambda e: self._set_reuse(self.reuse.value))
+        self.weights_plot = gui.add_image(_blank(), label="Learned weights (Fig. 7)", format="png")
+        self.retrieval_plot = gui.add_image(_blank(), label="Last retrieval (Fig. 8)", format="png")
+        self.growth_plot = gui.add_image(_blank(), label="Library and Darwin's scores", format="png")
+        self.cases = gui.add_html("")
+
+    def _spec_tab(self, gui) -> None:
+        s = self.session
+        self.spec_text = gui.add_text("Feature spec", s.spec_text, multiline=True)
+        gui.add_button("Check").on_click(lambda e: self._check())
+        gui.add_button("Apply").on_click(lambda e: self._apply())
+        self.spec_status = gui.add_markdown("")
+        self.spec_path = gui.add_text("Spec file", "")
+        gui.add_button("Load spec").on_click(lambda e: self._load_spec())
+        gui.add_button("Save spec").on_click(lambda e: self._save_spec())
+
+    def _library_tab(self, gui) -> None:
+        s = self.session
+        self.library_info = gui.add_markdown("")
+        self.library_path = gui.add_text("Library file", str(s.learner.library.path))
+        gui.add_button("New library").on_click(lambda e: s.library_action("new", self.library_path.value))
+        gui.add_button("Open library").on_click(lambda e: s.library_action("open", self.library_path.value))
+        self.export_path = gui.add_text("CSV file", str(Path(s.learner.library.path).with_suffix(".csv")))
+        gui.add_button("Export CSV").on_click(lambda e: s.library_action("export", self.export_path.value))
+        gui.add_button("Clear library").on_click(lambda e: self._confirm_clear(True))
+        self.clear_yes = gui.add_button("Yes, delete every case", color="red", visible=False)
+        self.clear_yes.on_click(lambda e: (self._confirm_clear(False), s.library_action("clear")))
+        self.clear_no = gui.add_button("Keep the cases", visible=False)
+        self.clear_no.on_click(lambda e: self._confirm_clear(False))
+
+    # ---- actions ------------------------------------------------------------------------------
+    def _level_names(self) -> tuple[str, ...]:
+        return tuple(f"{i + 1}. {p.stem}" for i, p in enumerate(self.session.levels))
+
+    def _choose_level(self) -> None:
+        index = self._level_names().index(self.level.value)
+        if index != self.session.level_index:
+            self.session.load_level(index)
+
+    def _check(self) -> None:
+        errors = self.session.check_spec(self.spec_text.value)
+        self.spec_status.content = _errors_md(errors) if errors else "**Spec OK** - Apply to use it."
+
+    def _apply(self) -> None:
+        errors = self.session.apply_spec(self.spec_text.value)
+        if errors:
+            self.spec_status.content = _errors_md(errors) + "\n\nThe active spec was left in place."
+        else:
+            self.spec_status.content = "Applying: re-encoding the library and retraining..."
+
+    def _set_reuse(self, method: str) -> None:
+        text = re.sub(r'(<reuse\s+method=")[^"]*(")', rf"\g<1>{method}\g<2>", self.session.spec_text, count=1)
+        if text != self.session.spec_text:
+            self.spec_text.value = text
+            self._apply()
+
+    def _load_spec(self) -> None:
+        path = Path(self.spec_path.value)
+        try:
+            self.spec_text.value = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            self.spec_status.content = f"**Cannot load** `{html.escape(str(path))}`: {html.escape(str(e))}"
+            return
+        self._check()
+
+    def _save_spec(self) -> None:
+        path = Path(self.spec_path.value)
+        try:
+            path.write_text(self.spec_text.value, encoding="utf-8")
+            self.spec_status.content = f"Saved to `{html.escape(str(path))}`."
+        except OSError as e:
+            self.spec_status.content = f"**Cannot save** `{html.escape(str(path))}`: {html.escape(str(e))}"
+
+    def _confirm_clear(self, asking: bool) -> None:
+        self.clear_yes.visible = asking
+        self.clear_no.visible = asking
+
+    # ---- refresh ------------------------------------------------------------------------------
+    def refresh(self) -> None:
+        """Bring the panel up to date with the session (cheap when nothing changed)."""
+        s = self.session
+        if s.revision == self._seen_revision:
+            return
+        self._seen_revision = s.revision
+        with s.lock:
+            lib = s.learner.library
+            n_cases = lib.count("demonstration")
+            n_trials = lib.count("trial")
+            cases = lib.cases("demonstration")[-CASE_ROWS:][::-1]
+            spec = s.learner.spec
+            convo = list(s.history.conversation[-8:])
+            status = s.status()
+            busy, error = s.busy, s.last_error
+        self.status.content = f"**{html.escape(status)}**" + (f" - {busy}" if busy else "") + (
+            f"\n\n<span style='color:#b00'>{html.escape(error)}</span>" if error else "")
+        self.conversation.content = "\n\n".join(
+            f"**{html.escape(who)}:** {html.escape(text)}" for _, who, text in convo[::-1]) or "_Nothing said yet._"
+        self.library_info.content = (f"`{html.escape(str(lib.path))}`: **{n_cases}** demonstrations, "
+                                     f"**{n_trials}** trials")
+        self.cases.content = cases_table(cases, spec)
+        if self.level.options != self._level_names():
+            self.level.options = self._level_names()
+        if self.level.value != self._level_names()[s.level_index]:
+            self.level.value = self._level_names()[s.level_index]
+        self._refresh_plots()
+
+    def _refresh_plots(self) -> None:
+        s = self.session
+        weights = dict(s.learner.weights)
+        retrieval, retrieval_all = s.last_retrieval, dict(s.last_all_distances)
+        key = (tuple(sorted(weights.items())), id(retrieval), len(s.history.library_size),
+               len(s.history.darwin_scores))
+        if key == self._plot_key:
+            return
+        self._plot_key = key
+        growth = (list(s.history.library_size), list(s.history.darwin_scores))
+        store_scores = _case_scores(s)
+
+        def draw():
+            with self._plot_lock:
+                return (weights_png(weights), retrieval_png(retrieval, retrieval_all, store_scores), growth_png(*growth))
+
+        def done(images, error, finished):
+            if error is None:
+                self.weights_plot.image, self.retrieval_plot.image, self.growth_plot.image = images
+
+        s.worker.submit(draw, done, lane="slow")
+
+
+def _case_scores(s: Session) -> dict[int, float]:
+    """Case id -> log score of its outcome, for the retrieval plot."""
+    out = {}
+    for c in s.learner.library.cases("demonstration"):
+        if c.outcome is not None:
+            out[c.id] = c.outcome.log_score
+    return out
+
+
+def _errors_md(errors: list[str]) -> str:
+    return "**The spec has errors:**\n\n" + "\n".join(f"- `{html.escape(e)}`" for e in errors[:12])
+
+
+def cases_table(cases, spec) -> str:
+    """The latest cases as an HTML table: problem features, solution, outcome, source."""
+    if not cases:
+        return "<p><i>No cases yet: play a shot on the tablet.</i></p>"
+    prob = [f.name for f in spec.problem if f.type in ("int", "float", "bool", "string")][:4]
+    sol = [f.name for f in spec.solution]
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in ["#", *prob, *sol, "score", "source"])
+    rows = []
+    for c in cases:
+        cells = [str(c.id)] + [_fmt(c.problem.get(n)) for n in prob] + [_fmt(c.solution.get(n)) for n in sol]
+        cells.append("-" if c.outcome is None else f"{c.outcome.score:.0f}")
+        cells.append(html.escape(str(getattr(c.provenance, "source", ""))))
+        rows.append("<tr>" + "".join(f"<td>{x}</td>" for x in cells) + "</tr>")
+    return ("<table style='font-size:11px;border-collapse:collapse;width:100%'><tr>" + head + "</tr>"
+            + "".join(rows) + "</table>")
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return html.escape(str(v)) if v is not None else "-"
+
+
+def _blank() -> np.ndarray:
+    return np.full((20, 20, 3), 255, np.uint8)
+
+
+def _png(fig: Figure) -> np.ndarray:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    buf.seek(0)
+    return np.asarray(Image.open(buf).convert("RGB"))
+
+
+def weights_png(weights: dict) -> np.ndarray:
+    fig = Figure(figsize=PLOT_SIZE)
+    ax = fig.add_subplot()
+    names = list(weights)
+    ax.bar(range(len(names)), [weights[n] for n in names], color="#4a7bd0")
+    ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("weight")
+    ax.set_title("Learned feature weights", fontsize=9)
+    return _png(fig)
+
+
+def retrieval_png(retrieval, retrieval_all: dict, case_scores: dict[int, float]) -> np.ndarray:
+    """Distance from the query to every case against its log score; the retrieved ones as red crosses."""
+    fig = Figure(figsize=PLOT_SIZE)
+    ax = fig.add_subplot()
+    if retrieval is None or not case_scores:
+        ax.text(0.5, 0.5, "no retrieval yet", ha="center", va="center")
+    else:
+        all_d = retrieval_all
+        if all_d:
+            ids = [i for i in all_d if i in case_scores]
+            ax.scatter([all_d[i] for i in ids], [case_scores[i] for i in ids], s=12, c="#888", label="cases")
+        got = [(d, case_scores[int(i)]) for i, d in zip(retrieval.case_ids, retrieval.distances)
+               if int(i) in case_scores]
+        if got:
+            ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved")
+        ax.legend(fontsize=7)
+    ax.set_xlabel("distance to query")
+    ax.set_ylabel("log(score)")
+    ax.set_title("Last retrieval", fontsize=9)
+    return _png(fig)
+
+
+def growth_png(library_size: list, darwin_scores: list) -> np.ndarray:
+    fig = Figure(figsize=PLOT_SIZE)
+    ax = fig.add_subplot()
+    if library_size:
+        ax.step(range(1, len(library_size) + 1), [n for _, n in library_size], where="post", label="cases")
+    ax.set_xlabel("event")
+    ax.set_ylabel("cases")
+    if darwin_scores:
+        ax2 = ax.twinx()
+        ax2.plot([a for a, _ in darwin_scores], [math.log10(1 + max(0, v)) for _, v in darwin_scores], "o-",
+                 color="#d04a4a", label="Darwin log(score)")
+        ax2.set_ylabel("Darwin log(score)")
+    ax.set_title("Library size and Darwin's score per attempt", fontsize=9)
+    return _png(fig)

@@ -1,0 +1,58 @@
+"""`teachpad serve` (and `teachpad` alone): the command-line side of the workstation. The server and
+everything it joins are imported only when the command runs, so the rest of the CLI stays light."""
+from __future__ import annotations
+
+import argparse
+import threading
+from pathlib import Path
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8080
+DEFAULT_LIBRARY = Path("logs") / "library.sqlite"
+
+
+def register(sub) -> None:
+    """Add `teachpad serve`."""
+    p = sub.add_parser("serve", help="start the teaching workstation in the browser (the default command)")
+    add_arguments(p)
+    p.set_defaults(func=serve)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", default=DEFAULT_HOST, help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help="HTTP/websocket port (default 8080)")
+    p.add_argument("--levels", nargs="*", default=[], metavar="PATH",
+                   help="Science Birds level files or folders, after the bundled levels")
+    p.add_argument("--spec", type=Path, help="feature spec XML (default: the bundled slingshot spec)")
+    p.add_argument("--library", type=Path, default=DEFAULT_LIBRARY, help="case library SQLite file")
+    p.add_argument("--strategy", choices=("adaptive", "knn", "random"), help="retrieval strategy")
+    p.add_argument("-k", type=int, help="cases retrieved")
+    p.add_argument("--udp", type=int, metavar="PORT", help="also exchange packets as UDP datagrams on PORT")
+    p.add_argument("--udp-peer", metavar="HOST:PORT", help="where UDP packets go (default 127.0.0.1:PORT+1)")
+
+
+def serve(args) -> int:
+    from app.server import Workstation, level_paths
+    from app.udp import parse_address
+
+    try:
+        levels = level_paths(args.levels)
+        peer = parse_address(args.udp_peer) if args.udp_peer else None
+        if args.spec is not None and not args.spec.is_file():
+            raise ValueError(f"--spec {args.spec}: no such file")
+        if args.k is not None and args.k < 1:
+            raise ValueError(f"-k {args.k}: must be at least 1")
+        ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
+                         args.udp, peer)
+    except ValueError as e:
+        print(f"teachpad serve: {e}")
+        return 2
+    ws.start()
+    print(f"teachpad: the workstation is at {ws.url}  (Ctrl-C to stop)", flush=True)
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        ws.stop()
+    return 0

@@ -1,0 +1,705 @@
+"""The teaching session: one tablet, one Darwin, one learner, any number of browsers.
+
+Modes: `teach` (the teacher demonstrates; Darwin watches, reacts, and takes a turn when asked or after
+each demonstration when `Settings.turn_after_demo`), `darwin` (he plays the level alone), `together`
+(alternate shots). Turn phases: `teacher` (the tablet waits for the teacher), `thinking` (Darwin's
+retrieval runs on the learner thread), `moving` (his arm performs the drag; it reaches the game while
+his finger is on the screen), `retreating` (his arm goes back after an interruption), `flying` (a shot
+is resolving), `over` (the level is decided; the next one starts after a pause).
+
+Every teacher shot becomes a case (the last state packet before the touch + the touch packet), revised
+with its outcome when the shot resolves; every Darwin shot is a trial with its outcome. A teacher drag
+that starts while Darwin thinks or moves interrupts him: he retreats, says he will wait, and the
+teacher's shot is acquired for that state; afterwards his turn resumes when the mode gives him one.
+With `Settings.ask_for_help`, a retrieval whose confidence is below `help_threshold` makes Darwin ask
+for a demonstration instead of guessing.
+
+Threads: browsers' drags arrive on viser's event loop, the 30 Hz loop calls `tick()`; both take the
+session's lock. Every learner call runs on the learner thread (app.worker), so weight fitting and
+re-encoding never stall the scene. Observers: `subscribe(callback)`; `callback(topic, payload)` runs
+on the event thread (app.events). Topics (names and fields follow app.recorder_topics):
+
+- `/tablet/state`, `/tablet/touch`, `/tablet/shot_result`: every packet, `xml` verbatim plus header fields
+- `/learner/case_added` (case_id, library_size, state_xml, touch_xml, provenance),
+  `/learner/case_revised` (case_id, outcome), `/learner/trial` (trial_id, state_xml, touch_xml,
+  provenance, outcome, retrieved, strategy, level, score_gained, log_score),
+  `/learner/retrieval` (strategy, k, case_ids, distances, weights, confidence, solution),
+  `/learner/weights` (weights, n_cases, method), `/learner/spec` (xml, sha256, task, re_encoded)
+- `/session/mode` (mode, level, level_index, strategy, k): mode, level or learner setting changed
+- `/session/event` (event, details): turn, interrupted, help, level-over, library, error, ...
+- `/robot/motion` (motion_id, kind, arm, start_px, end_px, joint_names, times, positions,
+  touch_down_t, lift_t, cancelled), `/robot/behavior` (event, emotion, speech, gesture),
+  `/robot/joint_states` (names, positions; at 30 Hz while moving, 1 Hz at rest)
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from app import tablet_space
+from app.events import EventBus
+from app.motion import MotionPlayer
+from app.scene import FrameView, GameView
+from app.worker import LearnerThread
+from web_tablet.level import load_level
+from web_tablet.packets import ShotResultPacket, StatePacket, TouchPacket, parse_packet
+from web_tablet.screen import DRAG_RADIUS_PX, TOUCH_RADIUS_PX
+from web_tablet.tablet import DEFAULT_SAMPLE_HZ, Tablet
+
+MODES = ("teach", "darwin", "together")
+MODE_LABELS = {"teach": "Teach", "darwin": "Darwin plays", "together": "Together"}
+PHASES = ("teacher", "thinking", "moving", "retreating", "flying", "over")
+LEVEL_OVER_PAUSE_S = 3.0        # time to look at the result before the next level starts
+SPEECH_SECONDS = 4.0            # a line stays above Darwin's head this long
+JOINT_STATES_REST_S = 1.0       # joint states are published at 30 Hz while moving, 1 Hz at rest
+
+
+@dataclass
+class Settings:
+    turn_after_demo: bool = True     # Teach mode: Darwin takes a turn after each demonstration
+    ask_for_help: bool = True        # low retrieval confidence: ask for a demonstration
+    help_threshold: float = 0.35
+
+
+@dataclass
+class Drag:
+    """The teacher's drag in progress (screen pixels)."""
+    start_px: tuple[float, float]
+    now_px: tuple[float, float]
+    began: float
+    grabbed: bool                    # started near the bird while it could be launched
+    state_xml: str                   # the last state packet before the touch
+
+
+@dataclass
+class Said:
+    text: str
+    at: float
+
+
+@dataclass
+class Pending:
+    """A fired shot waiting for its result: a case to revise or a trial to record."""
+    kind: str                        # "case" or "trial"
+    state_xml: str
+    touch_xml: str
+    case_id: int | None = None
+    proposal: object = None
+
+
+@dataclass
+class History:
+    """What the panel plots: library size and Darwin's score per attempt."""
+    library_size: list[tuple[float, int]] = field(default_factory=list)
+    darwin_scores: list[tuple[int, float]] = field(default_factory=list)
+    conversation: list[tuple[float, str, str]] = field(default_factory=list)
+
+
+class Session:
+    def __init__(self, levels: list[Path], learner, body: MotionPlayer, settings: Settings | None = None,
+                 sample_hz: float = DEFAULT_SAMPLE_HZ, spec_text: str | None = None, clock=time.monotonic):
+        """`levels`: level files in chooser order; `learner`: a learner.core.Learner (built with
+        `auto_fit=False`: the session fits on its slow lane); `body`: Darwin (app.motion)."""
+        if not levels:
+            raise ValueError("a session needs at least one level")
+        self.levels = list(levels)
+        self.learner = learner
+        self.body = body
+        self.sample_hz = sample_hz
+        self._spec_text = spec_text or learner.spec.to_xml()
+        self.settings = settings or Settings()
+        self.clock = clock
+        self.lock = threading.RLock()
+        self.events = EventBus()
+        self.worker = LearnerThread()
+        self.history = History()
+        self.mode = "teach"
+        self.phase = "teacher"
+        self.level_index = 0
+        self.tablet = None
+        self.drag: Drag | None = None
+        self.resume_darwin = False           # after an interruption, his turn comes back
+        self.last_retrieval = None
+        self.last_all_distances: dict[int, float] = {}
+        self.last_error = ""
+        self.busy = ""                       # long learner work in progress (shown in the panel)
+        self.revision = 0                    # bumped whenever the panel should refresh
+        self._said: Said | None = None
+        self._last_state_xml = ""
+        self._pending: dict[int, Pending] = {}
+        self._over_at: float | None = None
+        self._turn_started: float | None = None
+        self._last_joint_pub = 0.0
+        self.first_motion_latency: float | None = None
+        self.commit_latency: float | None = None
+        self.load_level(0)
+
+    # ---- observers ----------------------------------------------------------------------------
+    def subscribe(self, callback):
+        """`callback(topic, payload)` for every event (see the module doc); returns an unsubscribe."""
+        return self.events.subscribe(callback)
+
+    def publish(self, topic: str, payload: dict) -> None:
+        self.events.publish(topic, payload)
+
+    def event(self, name: str, **details) -> None:
+        self.publish("/session/event", {"event": name, "details": details})
+
+    def close(self) -> None:
+        self.worker.close()
+        self.events.close()
+
+    # ---- levels and modes ---------------------------------------------------------------------
+    @property
+    def level_name(self) -> str:
+        return self.tablet.level.name if self.tablet else ""
+
+    def load_level(self, index: int) -> None:
+        with self.lock:
+            if not 0 <= index < len(self.levels):
+                raise ValueError(f"level index {index} not in 0..{len(self.levels) - 1}")
+            self._abort_darwin(say=False)
+            self.level_index = index
+            level = load_level(self.levels[index])
+            if self.tablet is None:
+                self.tablet = Tablet(level, index, sample_hz=self.sample_hz)
+            else:
+                self.tablet.load(level, index)
+            self.drag = None
+            self._pending.clear()
+            self._over_at = None
+            self._last_state_xml = self.tablet.state_packet()
+            self._publish_packet(self._last_state_xml)
+            self.phase = "teacher"
+            self.revision += 1
+            self._publish_mode()
+            if self.mode == "darwin":
+                self.start_darwin_turn()
+
+    def restart_level(self) -> None:
+        self.load_level(self.level_index)
+
+    def next_level(self) -> None:
+        self.load_level((self.level_index + 1) % len(self.levels))
+
+    def set_mode(self, mode: str) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        with self.lock:
+            self.mode = mode
+            self._publish_mode()
+            if mode == "darwin" and self.phase == "teacher":
+                self.start_darwin_turn()
+
+    def _publish_mode(self) -> None:
+        self.revision += 1
+        self.publish("/session/mode", {"mode": self.mode, "level": self.level_name,
+                                       "level_index": self.level_index,
+                                       "strategy": self.learner.strategy, "k": self.learner.k})
+
+    # ---- speech -------------------------------------------------------------------------------
+    def say(self, text: str, event: str = "", emotion: str = "neutral", gesture: str = "") -> None:
+        if not text:
+            return
+        now = self.clock()
+        self._said = Said(text, now)
+        self.history.conversation.append((now, "Darwin", text))
+        self.revision += 1
+        self.publish("/robot/behavior", {"event": event, "emotion": emotion, "speech": text, "gesture": gesture})
+
+    def note(self, speaker: str, text: str) -> None:
+        self.history.conversation.append((self.clock(), speaker, text))
+        self.revision += 1
+
+    def speech(self) -> str:
+        if self._said and self.clock() - self._said.at < SPEECH_SECONDS:
+            return self._said.text
+        return ""
+
+    # ---- the teacher's drag (from a browser, or a touch packet from UDP) -----------------------
+    def teacher_drag_start(self, px) -> bool:
+        """A drag went down on the screen at `px`. Interrupts Darwin if it is his turn; returns whether
+        the bird was grabbed (the drag started near it while it can be launched)."""
+        with self.lock:
+            if self.phase in ("thinking", "moving"):
+                self.interrupt()
+            grabbed = self.phase in ("teacher", "retreating") and can_grab(self.tablet, px)
+            self.drag = Drag(tuple(px), tuple(px), self.clock(), grabbed, self._last_state_xml)
+            self.body.watch(px)
+            return grabbed
+
+    def teacher_drag_move(self, px) -> None:
+        with self.lock:
+            if self.drag is not None:
+                self.drag.now_px = tuple(px)
+                self.body.watch(px)
+
+    def teacher_drag_end(self, px) -> str | None:
+        """Release: the touch packet goes to the tablet; an accepted shot is acquired as a case."""
+        with self.lock:
+            drag, self.drag = self.drag, None
+            if drag is None or not drag.grabbed:
+                return None
+            released = time.perf_counter()
+            result, _ = self.tablet.touch(drag.start_px, tuple(px), 0.0, self.clock() - drag.began, "teacher")
+            self._on_touch(result.packet, drag.state_xml, "teacher", released=released)
+            return result.packet
+
+    def _on_touch(self, touch_xml: str, state_xml: str, source: str, released: float | None = None,
+                  proposal=None) -> None:
+        touch = parse_packet(touch_xml)
+        self._publish_packet(touch_xml, touch)
+        if not touch.accepted:
+            if source == "teacher":
+                self.note("tablet", f"drag refused: {touch.reason}")
+            return
+        self.phase = "flying"
+        if source == "teacher":
+            self._acquire(state_xml, touch_xml, touch, released)
+        else:
+            self._pending[touch.seq] = Pending("trial", state_xml, touch_xml, proposal=proposal)
+
+    def _acquire(self, state_xml: str, touch_xml: str, touch, released: float | None) -> None:
+        pending = Pending("case", state_xml, touch_xml)
+        self._pending[touch.seq] = pending
+        provenance = {"source": "teacher", "level": self.level_name, "attempt": touch.attempt,
+                      "mode": self.mode}
+
+        def job():
+            return self.learner.acquire(state_xml, touch_xml, provenance)
+
+        def done(case_id, error, finished):
+            if error is not None:
+                return self._error("acquire", error)
+            pending.case_id = case_id
+            if released is not None:
+                self.commit_latency = finished - released
+            size = self.learner.library.count("demonstration")
+            self.history.library_size.append((self.clock(), size))
+            self.revision += 1
+            self.publish("/learner/case_added", {"case_id": case_id, "library_size": size,
+                                                 "state_xml": state_xml, "touch_xml": touch_xml,
+                                                 "provenance": provenance})
+            if pending.touch_xml is None:  # the result came back before the commit
+                self._revise(pending)
+
+        self.worker.submit(job, done)
+
+    def remote_touch(self, packet, xml: str) -> None:
+        """A touch packet from the UDP link (a physical robot's synthesized touch, or another tablet's
+        teacher). It is played on this tablet as that source's drag; refusals raise ValueError."""
+        with self.lock:
+            if self.phase in ("thinking", "moving"):
+                self.interrupt()
+            state_xml = self._last_state_xml
+            result, _ = self.tablet.touch(packet.start[:2], packet.end[:2], packet.start[2], packet.end[2],
+                                          packet.source)
+            self._on_touch(result.packet, state_xml, packet.source, released=None,
+                           proposal=None)
+            if not result.accepted:
+                raise ValueError(f"touch refused by the tablet: {result.reason}")
+
+    # ---- Darwin's turn ------------------------------------------------------------------------
+    def start_darwin_turn(self) -> None:
+        """Darwin retrieves a solution for the current state and, unless he asks for help, plays it."""
+        with self.lock:
+            if self.phase not in ("teacher",) or self.tablet.game.phase != "aiming" or self.drag is not None:
+                return
+            self.phase = "thinking"
+            self._turn_started = time.perf_counter()
+            self.resume_darwin = False
+            state_xml = self._last_state_xml = self.tablet.state_packet()
+            self.event("turn", who="darwin")
+            self.revision += 1
+            turn = self._turn_started
+
+            def job():
+                proposal = self.learner.propose(state_xml)
+                everyone = self.learner.retrieve(state_xml, k=max(1, self.learner.library.count("demonstration")))
+                return proposal, dict(zip((int(i) for i in everyone.case_ids), map(float, everyone.distances)))
+
+            def done(found, error, finished):
+                if self.phase != "thinking" or self._turn_started != turn:
+                    return  # interrupted meanwhile
+                if error is not None:
+                    self.phase = "teacher"
+                    return self._ask_for_help(str(error))
+                proposal, self.last_all_distances = found
+                self._on_proposal(proposal, state_xml)
+
+            self.worker.submit(job, done)
+
+    def _on_proposal(self, proposal, state_xml: str) -> None:
+        r = proposal.retrieval
+        self.last_retrieval = r
+        self.revision += 1
+        self.publish("/learner/retrieval", {
+            "strategy": self.learner.strategy, "k": self.learner.k, "case_ids": [int(i) for i in r.case_ids],
+            "distances": [float(d) for d in r.distances], "weights": {k: float(v) for k, v in r.weights.items()},
+            "confidence": float(r.confidence), "solution": dict(proposal.solution)})
+        if self.settings.ask_for_help and r.confidence > self.settings.help_threshold:
+            self.phase = "teacher"
+            return self._ask_for_help(f"predicted error {r.confidence:.2f} > {self.settings.help_threshold:.2f}")
+        angle, power = solution_launch(proposal.solution)
+        start_px, end_px = self.tablet.screen.drag_for_launch(angle, power)
+        motion = self.body.touch(start_px, end_px)
+        self._darwin_drag = (start_px, end_px, proposal, state_xml)
+        self.phase = "moving"
+        self.publish("/robot/motion", motion)
+
+    def _ask_for_help(self, why: str) -> None:
+        self.event("help", why=why)
+        line = self.body.line_for("ask_help")
+        self.say(line, event="ask_help", emotion="unsure")
+        self.body.gesture("ask_help")
+
+    def interrupt(self) -> None:
+        """The teacher reached for the tablet during Darwin's turn: stop at once, retreat, wait."""
+        with self.lock:
+            was = self.phase
+            self._abort_darwin(say=True)
+            self.resume_darwin = self.mode in ("darwin", "together") or self.settings.turn_after_demo
+            self.event("interrupted", phase=was)
+
+    def _abort_darwin(self, say: bool) -> None:
+        if self.phase not in ("thinking", "moving"):
+            return
+        self._turn_started = None
+        if self.phase == "moving":
+            self.publish("/robot/motion", self.body.retreat())
+            self.phase = "retreating"
+        else:
+            self.phase = "teacher"
+        if say:
+            self.say(self.body.line_for("interrupted"), event="interrupted", emotion="attentive")
+
+    # ---- the 30 Hz loop -----------------------------------------------------------------------
+    def tick(self, dt: float) -> None:
+        with self.lock:
+            self.worker.drain()
+            self._advance_body(dt)
+            for xml in self.tablet.step(dt):
+                self._on_tablet_packet(xml)
+            self._timers()
+
+    def _advance_body(self, dt: float) -> None:
+        for what in self.body.advance(dt):
+            if what == "first-frame" and self._turn_started is not None and self.phase == "moving":
+                self.first_motion_latency = time.perf_counter() - self._turn_started
+            elif what == "touch-down" and self.phase == "moving":
+                self.event("touch_down", who="darwin")
+            elif what == "lift" and self.phase == "moving":
+                start_px, end_px, proposal, state_xml = self._darwin_drag
+                result, _ = self.tablet.touch(start_px, end_px, 0.0, self.body.drag_seconds(), "robot")
+                self._on_touch(result.packet, state_xml, "robot", proposal=proposal)
+            elif what == "done" and self.phase == "retreating":
+                self.phase = "teacher"
+        now = self.clock()
+        if self.body.moving or now - self._last_joint_pub >= JOINT_STATES_REST_S:
+            self._last_joint_pub = now
+            joints = self.body.joints()
+            self.publish("/robot/joint_states", {"names": list(joints), "positions": list(joints.values())})
+
+    def _on_tablet_packet(self, xml: str) -> None:
+        packet = parse_packet(xml)
+        self._publish_packet(xml, packet)
+        if isinstance(packet, StatePacket):
+            self._last_state_xml = xml
+        elif isinstance(packet, ShotResultPacket):
+            self._on_shot_result(packet, xml)
+
+    def _publish_packet(self, xml: str, packet=None) -> None:
+        packet = packet or parse_packet(xml)
+        topic, fields = packet_topic(packet)
+        self.publish(topic, {**fields, "xml": xml})
+
+    def _on_shot_result(self, result, xml: str) -> None:
+        pending = self._pending.pop(result.touch_seq, None)
+        if pending is not None:
+            pending.result_xml = xml
+            if pending.kind == "case":
+                if pending.case_id is not None:
+                    self._revise(pending)
+                else:
+                    pending.touch_xml = None  # revised as soon as the case is committed
+            else:
+                self._record_trial(pending, result)
+        self._react(result, pending.kind if pending else "teacher")
+        if result.won or result.lost:
+            self.phase = "over"
+            self._over_at = self.clock()
+            self.event("level_over", won=result.won, score=result.score)
+            return
+        self.phase = "teacher"
+        self._next_turn(pending.kind if pending else "case")
+
+    def _revise(self, pending: Pending) -> None:
+        case_id, result_xml = pending.case_id, pending.result_xml
+
+        def job():
+            self.learner.revise(case_id, result_xml)
+            return self.learner.outcome(result_xml)
+
+        def done(outcome, error, finished):
+            if error is not None:
+                return self._error("revise", error)
+            self.revision += 1
+            self.publish("/learner/case_revised", {"case_id": case_id, "outcome": outcome_dict(outcome)})
+            self.refit()
+
+        self.worker.submit(job, done)
+
+    def refit(self) -> None:
+        """Learn the retrieval weights again, on the slow lane."""
+        def done(_, error, finished):
+            if error is not None:
+                return self._error("fit", error)
+            self.revision += 1
+            self.publish("/learner/weights", {"weights": {k: float(v) for k, v in self.learner.weights.items()},
+                                              "n_cases": self.learner.library.count("demonstration"),
+                                              "method": self.learner.strategy})
+
+        self.worker.submit(self.learner.fit, done, lane="slow")
+
+    def _record_trial(self, pending: Pending, result) -> None:
+        proposal = pending.proposal
+        provenance = {"source": "robot", "level": self.level_name, "attempt": result.attempt, "mode": self.mode}
+        attempt = len(self.history.darwin_scores) + 1
+        self.history.darwin_scores.append((attempt, float(result.score_gained)))
+
+        def job():
+            ids = proposal.retrieval.case_ids if proposal is not None else ()
+            reused = int(ids[0]) if len(ids) else None
+            return self.learner.record_trial(pending.state_xml, pending.touch_xml, pending.result_xml,
+                                             reused=reused, provenance=provenance)
+
+        def done(trial_id, error, finished):
+            if error is not None:
+                return self._error("trial", error)
+            self.revision += 1
+            self.publish("/learner/trial", {
+                "trial_id": trial_id, "state_xml": pending.state_xml, "touch_xml": pending.touch_xml,
+                "provenance": provenance, "outcome": {"score_gained": result.score_gained,
+                                                      "pigs_killed": result.pigs_killed,
+                                                      "success": bool(result.won)},
+                "retrieved": [int(i) for i in proposal.retrieval.case_ids] if proposal else [], "strategy": self.learner.strategy,
+                "level": self.level_name, "score_gained": result.score_gained,
+                "log_score": math.log10(1 + max(0, result.score_gained))})
+
+        self.worker.submit(job, done)
+
+    def _react(self, result, kind: str) -> None:
+        who = "robot" if kind == "trial" else "teacher"
+        reaction = self.body.react(who, result)
+        if reaction is not None:
+            self.say(reaction.speech, event=reaction.event, emotion=reaction.emotion, gesture=reaction.gesture)
+
+    def _next_turn(self, last: str) -> None:
+        darwin_next = {
+            "teach": last == "case" and (self.settings.turn_after_demo or self.resume_darwin),
+            "darwin": True,
+            "together": last == "case",
+        }[self.mode]
+        self.resume_darwin = False
+        if darwin_next:
+            self._darwin_turn_at = self.clock() + self.body.reaction_seconds()
+        else:
+            self._darwin_turn_at = None
+
+    def _timers(self) -> None:
+        now = self.clock()
+        if self.phase == "over" and self._over_at is not None and now - self._over_at >= LEVEL_OVER_PAUSE_S:
+            if self.tablet.game.phase == "won":
+                self.next_level()
+            else:
+                self.restart_level()
+        turn_at = getattr(self, "_darwin_turn_at", None)
+        if turn_at is not None and now >= turn_at and self.phase == "teacher" and self.drag is None:
+            self._darwin_turn_at = None
+            self.start_darwin_turn()
+
+    def _error(self, what: str, error: BaseException) -> None:
+        self.last_error = f"{what}: {error}"
+        self.revision += 1
+        self.event("error", what=what, message=str(error))
+
+    # ---- learner settings, spec, library (long work on the learner thread) ---------------------
+    def set_learner(self, strategy: str | None = None, k: int | None = None) -> None:
+        """Switch the retrieval strategy (adaptive / knn / random: the paper's Robots A, B, C) or k."""
+        from learner.spec import STRATEGIES
+
+        if strategy is not None and strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+        if k is not None and not (isinstance(k, int) and k >= 1):
+            raise ValueError(f"k must be a whole number >= 1, got {k!r}")
+
+        def done(_, error, finished):
+            if error is not None:
+                return self._error("settings", error)
+            self._publish_mode()
+
+        self.worker.submit(lambda: self.learner.use_strategy(strategy or self.learner.strategy, k),
+                           done, lane="slow")
+
+    @property
+    def spec_text(self) -> str:
+        """The active spec as the user wrote it (comments kept)."""
+        return self._spec_text
+
+    def check_spec(self, text: str) -> list[str]:
+        """Every problem of a spec text, as `spec:line:col: message` (empty: it can be applied); the
+        last state packet serves as the sample the spec's XPaths must extract from."""
+        from learner.spec import check_spec
+
+        return check_spec(text, source="spec", sample_packet=self._last_state_xml or None)
+
+    def apply_spec(self, text: str, on_done=None) -> list[str]:
+        """Check `text`; if good, re-encode the library and retrain on the slow lane, and return [].
+        A bad spec changes nothing; its errors are returned."""
+        from learner.spec import SpecError, parse_spec
+
+        errors = self.check_spec(text)
+        if errors:
+            return errors
+        try:
+            spec = parse_spec(text, source="spec")
+        except SpecError as e:
+            return e.errors
+        self.busy = "re-encoding the library"
+        self.revision += 1
+
+        def job():
+            self.learner.apply_spec(spec)
+            return self.learner.library.count(None)
+
+        def done(n, error, finished):
+            self.busy = ""
+            if error is not None:
+                self._error("apply spec", error)
+            else:
+                self._spec_text = text
+                self.publish("/learner/spec", {"xml": text, "sha256": hashlib.sha256(text.encode()).hexdigest(),
+                                               "task": self.learner.library.task, "re_encoded": n})
+                self.note("learner", f"feature spec applied; {n} cases re-encoded")
+                self._publish_mode()
+            self.revision += 1
+            if on_done:
+                on_done(error)
+
+        self.worker.submit(job, done, lane="slow")
+        return []
+
+    def library_action(self, action: str, path: str | None = None, on_done=None) -> None:
+        """`new` / `open` (switch to the library file `path`), `export` (CSV of the cases to `path`),
+        `clear` (delete every case of the task)."""
+        if action not in ("new", "open", "export", "clear"):
+            raise ValueError(f"unknown library action {action!r}")
+        if action != "clear" and not path:
+            raise ValueError(f"library {action} needs a file path")
+
+        def job():
+            from learner.core import Learner
+            from learner.library import CaseLibrary
+
+            lib = self.learner.library
+            if action == "export":
+                return f"{lib.export_csv(path)} cases written to {path}"
+            if action == "clear":
+                lib.clear()
+                self.learner.fit()
+                return "all cases deleted"
+            if action == "new" and Path(path).exists():
+                raise ValueError(f"{path} exists already; open it instead")
+            if action == "open" and not Path(path).is_file():
+                raise ValueError(f"{path}: no such library file")
+            new = CaseLibrary(path, lib.task)
+            self.learner = Learner(self.learner.spec, new, self.learner.strategy, self.learner.k,
+                                   auto_fit=False)
+            lib.close()
+            return f"{path} ({new.count('demonstration')} cases)"
+
+        def done(result, error, finished):
+            if error is not None:
+                self._error(f"library {action}", error)
+            else:
+                self.note("learner", f"library {action}: {result}")
+                self.history.library_size.append((self.clock(), self.learner.library.count("demonstration")))
+                self.event("library", action=action, path=path or "", result=str(result))
+            self.revision += 1
+            if on_done:
+                on_done(error)
+
+        self.worker.submit(job, done)
+
+    # ---- what the scene draws -----------------------------------------------------------------
+    def frame(self) -> FrameView:
+        with self.lock:
+            game = self.tablet.game
+            band = None
+            if self.drag is not None and self.drag.grabbed:
+                band = pulled_bird_px(self.tablet.screen, self.drag.now_px)
+            elif self.phase == "moving" and self.body.finger_on_screen():
+                band = pulled_bird_px(self.tablet.screen, self.body.finger_px())
+            view = GameView(screen=self.tablet.screen, drawables=game.drawables(), band_to_px=band,
+                            trajectory=game.trajectory, score=game.score, birds_left=game.birds_left,
+                            level_name=self.level_name, phase=game.phase)
+            darwin_touching = self.phase in ("moving", "retreating")
+            return FrameView(game=view, joints=self.body.joints(),
+                             finger_px=self.body.finger_px() if darwin_touching else None,
+                             finger_on_screen=darwin_touching and self.body.finger_on_screen(),
+                             speech=self.speech(), status=self.status())
+
+    def status(self) -> str:
+        who = {"teacher": "your turn", "thinking": "Darwin is thinking", "moving": "Darwin is playing",
+               "retreating": "Darwin waits for you", "flying": "the bird flies", "over": "level over"}
+        return f"{MODE_LABELS[self.mode]} - {who[self.phase]}"
+
+
+def can_grab(tablet: Tablet, px) -> bool:
+    """A touch at `px` picks up the bird: it is on the slingshot and the touch is near it."""
+    bx, by = tablet.screen.bird_px()
+    return tablet.game.phase == "aiming" and math.hypot(px[0] - bx, px[1] - by) <= TOUCH_RADIUS_PX
+
+
+def pulled_bird_px(screen, finger_px) -> tuple[float, float]:
+    """Where the pulled bird is drawn: under the finger, at most a full pull from the anchor."""
+    bx, by = screen.bird_px()
+    dx, dy = finger_px[0] - bx, finger_px[1] - by
+    length = math.hypot(dx, dy)
+    if length <= DRAG_RADIUS_PX:
+        return float(finger_px[0]), float(finger_px[1])
+    f = DRAG_RADIUS_PX / length
+    return bx + dx * f, by + dy * f
+
+
+def packet_topic(packet) -> tuple[str, dict]:
+    """The observer topic of a parsed packet and its header fields."""
+    if isinstance(packet, StatePacket):
+        return "/tablet/state", {k: getattr(packet, k) for k in (
+            "seq", "time", "level", "attempt", "score", "birds_left", "pigs_left", "phase")}
+    if isinstance(packet, TouchPacket):
+        return "/tablet/touch", {"seq": packet.seq, "source": packet.source, "level": packet.level,
+                                 "attempt": packet.attempt, "accepted": packet.accepted, "angle": packet.angle,
+                                 "power": packet.power, "reason": packet.reason or "",
+                                 "duration_s": packet.end[2] - packet.start[2]}
+    return "/tablet/shot_result", {k: getattr(packet, k) for k in (
+        "seq", "touch_seq", "level", "attempt", "score_gained", "score", "pigs_killed", "blocks_destroyed",
+        "won", "lost")}
+
+
+def solution_launch(solution: dict) -> tuple[float, float]:
+    """The launch (angle degrees, power) in a retrieved solution."""
+    return float(solution["angle"]), float(solution["power"])
+
+
+def outcome_dict(outcome) -> dict:
+    if outcome is None:
+        return {}
+    if isinstance(outcome, dict):
+        return outcome
+    return {k: getattr(outcome, k) for k in ("score_gained", "log_score", "pigs_killed", "success")
+            if hasattr(outcome, k)}
