@@ -58,7 +58,7 @@ class Tablet:
         """A state packet now (on request)."""
         return packets.state_packet(self.game, self._next_seq(), self.level_index)
 
-    def _refusal(self, start_px, end_px) -> str | None:
+    def _refusal(self) -> str | None:
         if self.game.phase == "flying":
             return "bird-flying"
         if self.game.phase in ("won", "lost"):
@@ -69,7 +69,13 @@ class Tablet:
               tap_at: float | None = None, run: bool = False) -> tuple[TouchResult, str | None]:
         """A finished drag. Accepted drags fire the bird: with `run` the shot is simulated to rest at once
         (headless) and its shot-result packet is returned too; otherwise `step()` plays it in time."""
-        reason = self._refusal(start_px, end_px)
+        for name, v in (("start x", start_px[0]), ("start y", start_px[1]), ("end x", end_px[0]),
+                        ("end y", end_px[1]), ("t_start", t_start), ("t_end", t_end)):
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"touch {name} {v!r} is not a finite number")
+        if source not in packets.SOURCES:
+            raise ValueError(f"touch source {source!r} is not one of {', '.join(packets.SOURCES)}")
+        reason = self._refusal()
         reading = None
         if reason is None:
             reading = self.screen.launch_for_drag(start_px, end_px)
@@ -110,7 +116,7 @@ class Tablet:
                 out += [self._shot_result(o) for o in self.game.step(remaining)]
                 break
             out += [self._shot_result(o) for o in self.game.step(due)]
-            remaining -= due
+            remaining = max(remaining - due, 0.0)
             out.append(self.state_packet())
             self._next_sample += 1.0 / self.sample_hz
         return out

@@ -1,0 +1,51 @@
+"""The ballistic helper: its flight is the simulated one, and its solutions pass through the target."""
+from __future__ import annotations
+
+import pytest
+
+from web_tablet import ballistics
+from web_tablet.catalog import DT
+from web_tablet.game import Game, LaunchError
+from web_tablet.level import parse_level
+
+EMPTY = (b'<Level width="2"><Camera x="0" y="0" minWidth="20" maxWidth="25"/><Birds><Bird type="BirdRed"/>'
+         b'</Birds><Slingshot x="-8" y="-2.5"/><GameObjects/></Level>')
+
+
+def test_predicted_flight_is_the_simulated_flight():
+    level = parse_level(EMPTY, "empty.xml")
+    for angle, power in ((50.0, 1.0), (20.0, 0.6), (75.0, 0.85)):
+        g = Game(level)
+        g.fire(angle, power)
+        for k in range(1, 60):
+            g.step(DT)
+            bird = g.things("bird")[0].body.position
+            assert (bird.x, bird.y) == pytest.approx(ballistics.position_at(g.anchor, angle, power, k * DT),
+                                                     abs=1e-9)
+
+
+def test_solutions_pass_through_the_target_low_arc_first():
+    level = parse_level(EMPTY, "empty.xml")
+    for target in ((2.0, -3.0), (5.0, 2.0), (-3.0, 0.0)):
+        sols = ballistics.solutions_through(level, target)
+        assert len(sols) == 2 and sols[0][0] < sols[1][0]
+        for angle, power in sols:
+            assert power == 1.0
+            pts = ballistics.trajectory(level, angle, power, seconds=8.0)
+            # the step points straddle the target; the flight between them passes within a hair
+            closest = min(((x - target[0]) ** 2 + (y - target[1]) ** 2) ** 0.5 for x, y in pts)
+            assert closest < 0.11
+            assert ballistics._miss(level.slingshot.anchor, angle, power, target) == pytest.approx(0, abs=1e-9)
+
+
+def test_reduced_power_and_out_of_reach():
+    level = parse_level(EMPTY, "empty.xml")
+    assert ballistics.solutions_through(level, (40.0, -3.0)) == []        # range is about 21 units
+    sols = ballistics.solutions_through(level, (-4.0, -2.0), power=0.5)
+    assert sols and all(p == 0.5 for _, p in sols)
+    with pytest.raises(LaunchError):
+        ballistics.solutions_through(level, (0.0, 0.0), power=1.5)
+    with pytest.raises(ValueError):
+        ballistics.solutions_through(level, (float("nan"), 0.0))
+    with pytest.raises(TypeError):
+        ballistics.solutions_through("level.xml", (0.0, 0.0))
