@@ -25,6 +25,10 @@ def register(sub) -> None:
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.set_defaults(func=run_summary)
 
+    from app import replay  # needs the learner; the other commands do not
+
+    replay.register(sub)
+
 
 def run_recover(args) -> int:
     try:
