@@ -116,7 +116,11 @@ def read_log(path: str | os.PathLike) -> Recording:
             result.good_bytes = f.tell()
             _take(result, record, start)
             if isinstance(record, Footer):
-                result.finished = True
+                try:  # the closing magic after the footer
+                    next(records, None)
+                    result.finished = True
+                except Exception as e:
+                    result.problems.append(_truncation(path, f.tell(), size, e))
                 break
     if not result.finished and not result.problems:
         result.problems.append(f"{path}: no footer: the recording was not finished "

@@ -28,7 +28,7 @@ def test_every_truncation_is_read_as_far_as_it_is_intact(finished_log, tmp_path)
     full = read_log(finished_log)
     assert full.finished and len(full.messages) == 5 * 32
     previous = -1
-    for cut in range(8, len(data), 97):
+    for cut in [*range(8, len(data) - 9, 97), *range(len(data) - 9, len(data))]:  # the closing magic too
         part = tmp_path / f"cut{cut}.mcap"
         part.write_bytes(data[:cut])
         got = read_log(part)  # never raises for an MCAP prefix
