@@ -23,3 +23,6 @@ def register(sub, extra_speed_sections=None) -> None:
         return 0
 
     p.set_defaults(func=run_speed)
+
+    from bench import table1
+    table1.add_parser(bsub)

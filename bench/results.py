@@ -22,11 +22,12 @@ class Job:
     seed: int
     levels: tuple[str, ...]
     ks: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
-    reuses: tuple[str, ...] = ("weighted_mean", "best_outcome")
+    reuses: tuple[str, ...] = ("weighted-mean", "best-outcome")
     k_teach: int = 4
     queries_per_level: int = 4
     round_cap: int = 8
     scatter: bool = False  # also compute the Fig. 8 retrieval scatter (costly: one shot per case)
+    params: dict = field(default_factory=dict)  # parameters chosen on the tuning levels (bench.learners)
 
     def label(self) -> str:
         return f"{self.teacher}/{self.strategy}/seed {self.seed}"

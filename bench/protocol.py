@@ -1,0 +1,240 @@
+"""One bench job: the paper's protocol with a simulated teacher, then the Table I evaluation.
+
+Levels are taught in order. On each level, a round is: the teacher plays the level from its start (every
+shot a demonstration), then Darwin plays it from its start (an attempt). The teacher stops when the
+stopping rule says so (`bench.stopping`). The `ask` learner differs in one way: after the first round the
+teacher no longer demonstrates on its own, and Darwin asks for a demonstration when his predicted error is
+above the tuned threshold; the teacher then demonstrates in that very state (it counts as a
+demonstration), the state is put back, and Darwin shoots with what he has just learned, so his attempt
+scores only his own shots.
+
+Darwin sees only what he would in the workstation: state packets, the touch packets of demonstrations,
+the shot-result packets, and his library. Every shot goes through the tablet (`web_tablet.tablet.Tablet`),
+as a drag in screen pixels. The teacher's rounds are seeded by (seed, level, round) alone, so every
+strategy taught with the same seed sees the same demonstrations as long as the teaching lasts.
+
+After teaching, every (k, reuse method) is played from a fixed set of query states per level (the level
+start and states a few shots in, seeded independently of the job), scoring log10(1 + score gained).
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench import results as R
+from bench.learners import make_learner
+from bench.stopping import Attempt, stop_reason
+from bench.teachers import Novice, make_teacher
+from learner.reuse import adapt
+from web_tablet.level import load_level
+from web_tablet.screen import MIN_POWER
+from web_tablet.tablet import Tablet
+
+QUERY_SEED = 7_000_000  # the query states do not depend on the job's seed
+QUERY_TEACHER = Novice()  # plays the seeded shots that lead to the "a few shots in" query states
+QUERY_DEPTHS = (1, 2)  # shots into the level, alternating
+TEACHER_STREAM, HELP_STREAM = 1, 2
+
+
+def fire(tablet: Tablet, angle: float, power: float, source: str):
+    """A drag on the tablet that the game reads as this launch; (touch result, shot-result packet)."""
+    angle = float(np.clip(angle, -89.9, 90.0))
+    power = float(np.clip(power, MIN_POWER + 1e-3, 1.0))
+    start, end = tablet.screen.drag_for_launch(angle, power)
+    touch, result = tablet.touch(start, end, source=source, run=True)
+    if not touch.accepted:
+        raise RuntimeError(f"the tablet refused a {source} drag for angle {angle}, power {power}: {touch.reason}")
+    return touch, result
+
+
+def shot_row(phase: str, level: str, tablet: Tablet, angle: float, power: float, **extra) -> dict:
+    out = tablet.last_outcome
+    return {"phase": phase, "level": level, "angle": round(angle, 4), "power": round(power, 4),
+            "score_gained": out.score_gained, "level_score": out.score, "won": out.won,
+            "log_score": R.log_score(out.score_gained), **extra}
+
+
+class Run:
+    """The state of one job while it runs."""
+
+    def __init__(self, job: R.Job, library_path: Path):
+        self.job = job
+        self.teacher = make_teacher(job.teacher)
+        self.learner = make_learner(job.strategy, library_path, job.k_teach, job.seed)
+        self.levels = [load_level(p) for p in job.levels]
+        self.names = unique_names([lv.name for lv in self.levels])
+        self.result = R.JobResult(job=job)
+        self.threshold = job.params.get("ask_threshold") if job.strategy == "ask" else None
+
+    # ------------------------------------------------------------ teaching
+
+    def demonstrate(self, tablet: Tablet, rng, phase: str, level: str, **extra) -> None:
+        """The teacher takes the shot in front of it; Darwin acquires it as a case with its outcome."""
+        state = tablet.state_packet()
+        shot = self.teacher.choose(tablet.game, rng)
+        touch, result = fire(tablet, shot.angle, shot.power, "teacher")
+        case_id = self.learner.acquire(state, touch.packet, {"source": "teacher", "level": level,
+                                                             "session": self.job.label()})
+        self.learner.revise(case_id, result)
+        self.result.shots.append(shot_row(phase, level, tablet, touch.angle, touch.power, source="teacher",
+                                          kind=shot.kind, **extra))
+
+    def teacher_round(self, i: int, level_round: int) -> int:
+        level = self.names[i]
+        tablet = Tablet(self.levels[i], level_index=i, seed=self.job.seed)
+        rng = np.random.default_rng([self.job.seed, i, level_round, TEACHER_STREAM])
+        shots = 0
+        while tablet.game.phase == "aiming":
+            self.demonstrate(tablet, rng, "teach", level, round=level_round, shot=shots)
+            shots += 1
+        return shots
+
+    def darwin_round(self, i: int, level_round: int, demos_so_far: int) -> tuple[Attempt, int]:
+        """Darwin plays the level from its start; returns his attempt and the demonstrations he asked for."""
+        level = self.names[i]
+        tablet = Tablet(self.levels[i], level_index=i, seed=self.job.seed)
+        help_rng = np.random.default_rng([self.job.seed, i, level_round, HELP_STREAM])
+        asked, shot = 0, 0
+        while tablet.game.phase == "aiming":
+            state = tablet.state_packet()
+            retrieval = self.learner.retrieve(state)
+            ask = self.threshold is not None and retrieval.confidence > self.threshold
+            if ask:
+                snap = tablet.game.snapshot()
+                self.demonstrate(tablet, help_rng, "help", level, round=level_round, shot=shot)
+                tablet.game.restore(snap)
+                asked += 1
+                retrieval = self.learner.retrieve(state)
+            solution = self.solution(retrieval)
+            touch, result = fire(tablet, solution["angle"], solution["power"], "robot")
+            self.learner.record_trial(state, touch.packet, result, reused=retrieval.case_ids[0],
+                                      provenance={"source": "robot", "level": level,
+                                                  "session": self.job.label()})
+            self.result.shots.append(shot_row("darwin", level, tablet, touch.angle, touch.power, source="robot",
+                                              round=level_round, shot=shot, asked=ask,
+                                              confidence=round(retrieval.confidence, 4),
+                                              demonstrations_so_far=demos_so_far + asked))
+            shot += 1
+        return Attempt(tablet.game.score, tablet.game.phase == "won"), asked
+
+    def solution(self, retrieval, method: str | None = None) -> dict:
+        retriever = self.learner.retriever
+        return adapt(retriever.spec, retriever.model_.store, retrieval.rows, retrieval.distances,
+                     list(retrieval.weights.values()), method)
+
+    def teach_level(self, i: int) -> None:
+        attempts: list[Attempt] = []
+        demos, level_round = 0, 0
+        while True:
+            if self.threshold is None or level_round == 0:
+                demos += self.teacher_round(i, level_round)
+            attempt, asked = self.darwin_round(i, level_round, demos)
+            demos += asked
+            attempts.append(attempt)
+            self.result.attempts.append({"level": self.names[i], "round": level_round, "demonstrations": demos,
+                                         "score": attempt.score, "won": attempt.won,
+                                         "log_score": R.log_score(attempt.score)})
+            reason = stop_reason(attempts, self.job.round_cap)
+            level_round += 1
+            if reason:
+                break
+        self.result.demonstrations[self.names[i]] = demos
+        self.result.stops[self.names[i]] = reason
+
+    # ------------------------------------------------------------ Table I
+
+    def evaluate(self) -> None:
+        for i, level in enumerate(self.levels):
+            for q, shots in enumerate(query_shots(level, i, self.job.queries_per_level)):
+                tablet, snap, state = reach_query(level, i, shots)
+                for k in self.job.ks:
+                    retrieval = self.learner.retrieve(state, k)
+                    for reuse in self.job.reuses:
+                        tablet.game.restore(snap)
+                        sol = self.solution(retrieval, reuse)
+                        touch, _ = fire(tablet, sol["angle"], sol["power"], "robot")
+                        row = shot_row("query", self.names[i], tablet, touch.angle, touch.power, source="robot",
+                                       query=f"{self.names[i]}#{q}", k=k, reuse=reuse,
+                                       confidence=round(retrieval.confidence, 4))
+                        self.result.shots.append(row)
+                        self.result.queries.append({"k": k, "reuse": reuse, "level": self.names[i], "query": q,
+                                                    "log_score": row["log_score"]})
+        self.result.weights = dict(self.learner.weights)
+
+    def scatter(self) -> None:
+        """Fig. 8: every demonstration's distance to one query state under this strategy's metric, and the
+        log score its solution earns when played there; the k nearest marked."""
+        i = min(1, len(self.levels) - 1)
+        tablet, snap, state = reach_query(self.levels[i], i, [])
+        n = len(self.learner.retriever.model_.store)
+        everything = self.learner.retrieve(state, n)
+        if self.job.strategy == "random":
+            return
+        store = self.learner.retriever.model_.store
+        for rank, (row, dist) in enumerate(zip(everything.rows, everything.distances)):
+            sol = store.solution_value(row)
+            tablet.game.restore(snap)
+            fire(tablet, sol["angle"], sol["power"], "robot")
+            self.result.scatter.append({"query": f"{self.names[i]} start", "distance": dist,
+                                        "log_score": R.log_score(tablet.last_outcome.score_gained),
+                                        "retrieved": rank < self.job.k_teach})
+
+
+def unique_names(names: list[str]) -> list[str]:
+    """Level names, numbered where two levels share one, so per-level counts never merge."""
+    out = []
+    for i, n in enumerate(names):
+        out.append(n if names.count(n) == 1 else f"{n}[{i}]")
+    return out
+
+
+def query_shots(level, level_index: int, n: int) -> list[list[tuple[float, float]]]:
+    """The Table I query states of a level as the seeded shots that lead to them from its start: the
+    start itself, then states 1 or 2 shots in (alternating) from seeded novice play, keeping only those
+    where a bird is still on the slingshot. Deterministic for the level, whatever the job."""
+    out: list[list[tuple[float, float]]] = [[]]
+    j = 0
+    while len(out) < n and j < 6 * n:
+        j += 1
+        rng = np.random.default_rng([QUERY_SEED, level_index, j])
+        tablet = Tablet(level, level_index=level_index, seed=0)
+        shots = []
+        for _ in range(QUERY_DEPTHS[(j - 1) % len(QUERY_DEPTHS)]):
+            if tablet.game.phase != "aiming":
+                break
+            shot = QUERY_TEACHER.choose(tablet.game, rng)
+            touch, _ = fire(tablet, shot.angle, shot.power, "teacher")
+            shots.append((touch.angle, touch.power))
+        if tablet.game.phase == "aiming" and shots not in out:
+            out.append(shots)
+    return out
+
+
+def reach_query(level, level_index: int, shots):
+    """A tablet in the query state, its snapshot and the state packet Darwin gets there."""
+    tablet = Tablet(level, level_index=level_index, seed=0)
+    for angle, power in shots:
+        fire(tablet, angle, power, "teacher")
+    snap = tablet.game.snapshot()
+    return tablet, snap, tablet.state_packet()
+
+
+def run_job(job: R.Job) -> R.JobResult:
+    """Teach, evaluate, and (if asked) compute the Fig. 8 scatter; the library lives in a temporary
+    SQLite file for the job's lifetime."""
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="teachpad-bench-") as tmp:
+        run = Run(job, Path(tmp) / "cases.sqlite")
+        try:
+            for i in range(len(run.levels)):
+                run.teach_level(i)
+            run.evaluate()
+            if job.scatter:
+                run.scatter()
+        finally:
+            run.learner.library.close()
+    run.result.seconds = time.perf_counter() - t0
+    return run.result

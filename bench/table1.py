@@ -1,0 +1,111 @@
+"""`teachpad bench table1`: the paper's experiment rerun with simulated teachers. Every (teacher,
+strategy, seed) is one job (bench.protocol.run_job) run in parallel; the results become Table I, the
+demonstrations each strategy needed, and a report with plots (bench.report)."""
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from bench import results as R
+from bench.learners import STRATEGIES, TUNING_NOTE, tuned_parameters
+from bench.pool import run_jobs
+from bench.progress import ProgressBar
+from bench.protocol import run_job
+from bench.speed import machine
+from bench.tuning import TUNING_LEVELS, check_separate, level_files
+
+SCATTER_STRATEGIES = ("adaptive", "knn")  # Fig. 8 compares Robot A and Robot B
+
+
+def make_jobs(levels: list[str], teacher: str, seeds: int, strategies: list[str], queries: int,
+              cap: int, params: dict) -> list[R.Job]:
+    return [R.Job(teacher=teacher, strategy=s, seed=seed, levels=tuple(levels), queries_per_level=queries,
+                  round_cap=cap, scatter=(seed == 0 and s in SCATTER_STRATEGIES), params=params)
+            for seed in range(seeds) for s in strategies]
+
+
+def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path | None = None,
+        strategies: list[str] | None = None, queries: int = 4, cap: int = 8, workers: int | None = None,
+        dask_address: str | None = None, tuning_levels: list[str] | None = None,
+        command: str = "", progress: bool = True) -> dict:
+    """Run the experiment and write the report into `out` (if given); return the summary."""
+    t0 = time.perf_counter()
+    strategies = list(strategies or STRATEGIES)
+    tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
+    check_separate(levels, tuning_levels)
+    params = tuned_parameters(tuning_levels, teacher) if "ask" in strategies else {}
+    jobs = make_jobs(levels, teacher, seeds, strategies, queries, cap, params)
+    bar = ProgressBar(len(jobs), "table1") if progress else None
+    done = run_jobs(run_job, jobs, workers=workers, dask_address=dask_address, progress=bar,
+                    label=R.Job.label)
+    if bar:
+        bar.close()
+    seconds = time.perf_counter() - t0
+    meta = {"teacher": teacher, "seeds": seeds, "seed_list": list(range(seeds)), "command": command,
+            "seconds": seconds, "machine": _machine_text(), "levels": levels,
+            "level_names": list(dict.fromkeys(a for r in done for a in r.demonstrations)),
+            "tuning_levels": tuning_levels, "tuning_note": TUNING_NOTE.format(**params) if params else "",
+            "queries": queries, "reach": _reach_text(done)}
+    summary = summarise(done, meta)
+    if out is not None:
+        from bench.report import write_report
+        summary["files"] = {k: str(v) for k, v in write_report(Path(out), done, meta).items()}
+    return summary
+
+
+def summarise(done: list[R.JobResult], meta: dict) -> dict:
+    return {"teacher": meta["teacher"], "seeds": meta["seeds"], "seconds": round(meta["seconds"], 1),
+            "levels": meta["levels"], "tuning_levels": meta["tuning_levels"],
+            "table1": R.table1(done), "teacher_performance": R.teacher_summary(done),
+            "demonstrations": R.demonstrations_summary(done), "weights": R.weights_summary(done)}
+
+
+def _machine_text() -> str:
+    m = machine()
+    return f"{m['cpus']} CPUs ({m['processor']}), {m['platform']}, Python {m['python']}"
+
+
+def _reach_text(done: list[R.JobResult]) -> str:
+    gaps = [r.reach_gap_mm for r in done if r.reach_gap_mm == r.reach_gap_mm]
+    notes = sorted({r.reach_note for r in done if r.reach_note})
+    text = f"Worst fingertip gap to the tablet over Darwin's planned touches: {max(gaps):.1f} mm." if gaps else ""
+    return " ".join([text] + notes).strip()
+
+
+def add_parser(bsub) -> None:
+    p = bsub.add_parser("table1", help="the paper's Table I and demonstrations needed, with simulated teachers")
+    p.add_argument("--levels", nargs="+", metavar="PATH", help="level files or folders (default: bundled levels)")
+    p.add_argument("--teacher", choices=("novice", "skilled"), default="skilled")
+    p.add_argument("--seeds", type=int, default=5, help="teaching runs per strategy (seeds 0..N-1)")
+    p.add_argument("--out", type=Path, default=Path("logs/bench-table1"), help="report folder")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--strategies", nargs="+", choices=STRATEGIES, help="default: all")
+    p.add_argument("--queries", type=int, default=4, help="Table I query states per level")
+    p.add_argument("--cap", type=int, default=8, help="most teaching rounds per level")
+    p.add_argument("--workers", type=int, help="local processes (default: one per CPU)")
+    p.add_argument("--dask", metavar="ADDRESS", help="run the jobs on this Dask scheduler instead")
+    p.add_argument("--tuning-levels", nargs="*", metavar="PATH",
+                   help="levels used only to tune parameters (default: bench/levels/tuning-*)")
+    p.set_defaults(func=_cli)
+
+
+def _cli(args) -> int:
+    try:
+        levels = level_files(args.levels) if args.levels else level_files(None)
+        tuning = level_files(args.tuning_levels) if args.tuning_levels else None
+        if args.seeds < 1 or args.queries < 1 or args.cap < 1:
+            raise ValueError("--seeds, --queries and --cap must be at least 1")
+        summary = run(levels, args.teacher, args.seeds, args.out, args.strategies, args.queries, args.cap,
+                      args.workers, args.dask, tuning, command="teachpad " + shlex.join(sys.argv[1:]),
+                      progress=not args.json)
+    except ValueError as e:
+        print(f"teachpad bench table1: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(summary, indent=1, default=list))
+    else:
+        print(f"table1: {summary['seconds']:.0f} s; report in {summary['files']['report']}")
+    return 0

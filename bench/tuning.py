@@ -1,0 +1,42 @@
+"""Which levels the bench may tune on, and keeping them apart from the levels it evaluates on: a
+parameter chosen on a level set is never reported on that same set. The tuning levels ship in
+`bench/levels/` (Science Birds files written for this purpose, not among the bundled game levels)."""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from web_tablet.levels import bundled_level_paths
+
+LEVELS_DIR = Path(__file__).resolve().parent / "levels"
+TUNING_LEVELS: tuple[str, ...] = tuple(str(p) for p in sorted(LEVELS_DIR.glob("tuning-*.xml")))
+
+
+def level_files(paths: list[str] | None) -> list[str]:
+    """Level files from files and folders (a folder gives its *.xml, sorted, without Science Birds
+    `*_solution.xml` companions); the bundled levels in their default order when `paths` is None."""
+    if paths is None:
+        return [str(p) for p in bundled_level_paths()]
+    out: list[str] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            out += [str(f) for f in sorted(p.glob("*.xml")) if not f.name.endswith("_solution.xml")]
+        elif p.is_file():
+            out.append(str(p))
+        else:
+            raise ValueError(f"{p}: no such level file or folder")
+    if not out:
+        raise ValueError(f"no level files in {', '.join(paths)}")
+    return out
+
+
+def _digest(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def check_separate(evaluation: list[str], tuning: list[str]) -> None:
+    """Refuse to evaluate on a level that was also used for tuning (same file or same content)."""
+    tuned = {_digest(p): p for p in tuning}
+    clash = [f"{p} (same as tuning level {tuned[_digest(p)]})" for p in evaluation if _digest(p) in tuned]
+    if clash:
+        raise ValueError("evaluation levels overlap the tuning levels: " + "; ".join(clash))
