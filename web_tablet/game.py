@@ -16,17 +16,19 @@ Where the three Science Birds code lines differ, this game chooses (tables in `w
 - Gravity: one space gravity of 9.81 x 0.48 for every body. 0.48 is the bird's launch gravity scale in
   all versions and SB-PhyQ's block scale (SB-orig blocks use 0.5); a single gravity keeps the flight
   exactly ballistic (`web_tablet.ballistics` reproduces it to the step) and needs no per-body Python
-  callback. No linear drag (SB-PhyQ); SB-PhyQ's angular drag 2 is applied to round bodies only
-  (circles, pigs, birds), the ones that would otherwise roll forever, plus a rolling resistance when
-  they are slow, so that a pig stops on a gently sloped platform as Unity's polygon pigs do.
+  callback. No linear drag (SB-PhyQ). Instead of SB-PhyQ's angular drag (a per-body Python callback
+  in Chipmunk), round bodies (circles, pigs, birds), which would otherwise roll forever, get a rolling
+  resistance: a zero-rate motor to the ground whose torque is capped at 0.15 m g r, solved in C. A pig
+  stops on a gently sloped platform as Unity's polygon pigs do; a Circle still rolls down a ramp.
 - Contacts: Box2D mixes friction as sqrt(f1 f2) and restitution as max(r1, r2); Chipmunk multiplies.
   Shapes therefore carry sqrt(friction), which makes the product Box2D's mix exactly; static ground and
   platforms carry elasticity 1 so a body bounces off them with its own bounciness (Box2D's max with 0).
   Between two moving bodies the product rule remains (small bounciness values, little difference).
 - Stepping: fixed 0.02 s, 20 solver iterations (Unity's 100 are not needed by Chipmunk's warm-started
   solver for these stacks), collision slop 0.005 units, sleeping after 0.5 s idle as in Unity.
-- Level start: the world settles for up to `SETTLE_SECONDS` with every object immortal (SB-PhyQ's
-  2-s immortality), so that levels written from nominal sizes do not kill their own pigs.
+- Level start: the world settles, until it is at rest or for at most `SETTLE_SECONDS`, with every
+  object immortal (SB-PhyQ's 2-s immortality, extended to the settling itself), so that levels written
+  from nominal sizes, or generated structures that sag, do not kill their own pigs before the first shot.
 - Turnover and the end: a shot resolves when every bird of it has come to rest or left the world and
   the world has settled (all bodies asleep or below `SETTLE_SPEED`), or after `SHOT_TIME_CAP`. Win and
   loss are decided then. Objects whose x leaves +-width x 8.75 are destroyed and score (SB-orig).
@@ -56,16 +58,14 @@ ITERATIONS = 20
 COLLISION_SLOP = 0.005
 SLEEP_TIME = 0.5
 IDLE_SPEED = 0.03
-SETTLE_SECONDS = 3.0
+SETTLE_SECONDS = 8.0
 SETTLE_SPEED = 0.05          # units/s
 SETTLE_SPIN = 0.1            # rad/s
 BIRD_REST_STEPS = 25         # a bird slower than BIRD_REST_SPEED for this many steps is at rest
 BIRD_REST_SPEED = 0.1
 SHOT_TIME_CAP = 20.0         # SB-PhyQ kills a bird 20 s after launch
 CHECK_EVERY = 5              # steps between settle / out-of-world checks
-ANGULAR_DAMPING = 1.0 / (1.0 + catalog.DT * 2.0)   # Box2D's angular drag 2, per step
-ROLL_STOP_SPEED = 0.2        # below this a round body also meets rolling resistance ...
-ROLL_STOP_DAMPING = 0.8      # ... losing 20 % of its spin per step, so it stops on gentle slopes
+ROLLING_RESISTANCE = 0.15    # round bodies: a braking torque up to this x m g r (holds on slopes < 8.6 deg)
 MIN_IMPACT_SPEED = 0.2       # hits slower than this cannot damage anything
 TRAJECTORY_MAX_POINTS = 2000
 OUT_OF_WORLD_BELOW = catalog.GROUND_Y - 10.0
@@ -107,6 +107,7 @@ class Thing:
     hit: bool = False        # birds and eggs: has collided at least once
     power_used: bool = False
     rest_steps: int = 0
+    brake: pymunk.SimpleMotor | None = None   # round bodies: rolling resistance
 
     @property
     def health(self) -> float:
@@ -162,6 +163,7 @@ class _World:
         self.shot: _Shot | None = None
         self.trajectory: list[tuple[float, float]] = []
         self.pending_blasts: list[tuple[tuple[float, float], catalog.Blast]] = []
+        self.dead: list[Thing] = []          # killed during a step, removed after it
         self.acc = 0.0
         self.steps = 0
         self.hop_phase = [random.Random(seed * 1000 + i).random() for i in range(len(level.birds))]
@@ -231,9 +233,7 @@ class _World:
             shape.elasticity = 0.0
             hp, defence, is_round = catalog.TNT_HP, catalog.TNT_DEFENCE, False
         thing = Thing(tid, o.kind, o.type, o.material, hp, hp, defence, is_round, body, shape)
-        shape.thing = thing
-        self.space.add(body, shape)
-        self.things[tid] = thing
+        self._register(thing)
 
     def _add_bird(self, tid: str, type_: str, pos, vel, kind: str = "bird") -> Thing:
         if kind == "egg":
@@ -249,10 +249,18 @@ class _World:
         shape.friction = math.sqrt(catalog.BIRD_FRICTION)
         shape.elasticity = bounce
         thing = Thing(tid, kind, type_, "", 1.0, 1.0, 0.0, True, body, shape)
-        shape.thing = thing
-        self.space.add(body, shape)
-        self.things[tid] = thing
+        self._register(thing)
         return thing
+
+    def _register(self, thing: Thing) -> None:
+        thing.shape.thing = thing
+        self.space.add(thing.body, thing.shape)
+        self.things[thing.id] = thing
+        if thing.round:
+            brake = pymunk.SimpleMotor(thing.body, self.space.static_body, 0.0)
+            brake.max_force = ROLLING_RESISTANCE * thing.body.mass * catalog.G * thing.shape.radius
+            thing.brake = brake
+            self.space.add(brake)
 
     # --- contacts and damage -------------------------------------------------------------------
 
@@ -310,6 +318,7 @@ class _World:
             return
         t.alive = False
         t.hp = 0.0
+        self.dead.append(t)
         if t.kind == "tnt":
             self.pending_blasts.append((tuple(t.body.position), catalog.TNT_BLAST))
         if not scores or self.phase in ("won", "lost"):
@@ -343,11 +352,6 @@ class _World:
         self.space.step(catalog.DT)
         self.steps += 1
         self.time = round(self.time + catalog.DT, 10)
-        for t in self.things.values():
-            if t.alive and t.round and not t.body.is_sleeping:
-                b = t.body
-                slow = b.velocity.length < ROLL_STOP_SPEED
-                b.angular_velocity *= ROLL_STOP_DAMPING if slow else ANGULAR_DAMPING
         self._flush()
         if self.shot is None:
             return None
@@ -362,14 +366,12 @@ class _World:
         while self.pending_blasts:
             centre, blast = self.pending_blasts.pop(0)
             self._blast(centre, blast)
-        dead = [tid for tid, t in self.things.items() if not t.alive and t.body is not None]
-        for tid in dead:
-            t = self.things[tid]
-            self.space.remove(t.body, t.shape)
-            t.body = None
-            t.shape = None
-        for tid in dead:
-            del self.things[tid]
+        if not self.dead:
+            return
+        for t in self.dead:
+            self.space.remove(t.body, t.shape, *([t.brake] if t.brake is not None else []))
+            del self.things[t.id]
+        self.dead = []
 
     def _follow_birds(self) -> None:
         shot = self.shot
