@@ -24,6 +24,10 @@ def register(sub) -> None:
     s.add_argument("--png", type=Path, help="plot of library growth and scores (default: LOG with .png)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.set_defaults(func=run_summary)
+    lay = lsub.add_parser("layout", help="write the Foxglove layout for session recordings")
+    lay.add_argument("-o", "--out", type=Path, default=Path("teachpad_layout.json"),
+                     help="the layout JSON to write (default teachpad_layout.json)")
+    lay.set_defaults(func=run_layout)
 
     from app import replay  # needs the learner; the other commands do not
 
@@ -64,4 +68,13 @@ def run_summary(args) -> int:
     else:
         print(log_summary.describe(summary))
         print(f"  plot: {png}" + (f"; timeline CSV: {args.csv}" if args.csv else ""))
+    return 0
+
+
+def run_layout(args) -> int:
+    from app.log_layout import write_layout
+    from robot.model import URDF_PATH
+
+    write_layout(args.out, URDF_PATH)
+    print(f"{args.out}: Foxglove layout (Layouts -> Import from file...), URDF {URDF_PATH}")
     return 0

@@ -108,6 +108,7 @@ class Recorder:
         self.flushes = 0
         self.messages = 0
         self._tally = Tally()
+        self.before_close: list = []  # callables run by close() while recording is still possible
         self._lock = threading.RLock()  # reentrant: a signal handler may close() inside record()
         self._closed = False
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
@@ -170,6 +171,9 @@ class Recorder:
         with self._lock:
             if self._closed:
                 return
+            hooks, self.before_close = self.before_close, []
+            for hook in hooks:
+                hook()
             self._closed = True
             for a in attachments:
                 self._queue.put(("attach", a, self.now_ns()))
@@ -271,25 +275,74 @@ class Recorder:
             self._writer.add_metadata(name, values)
 
 
-def attach_recorder(session, recorder: Recorder, robot_stream=None):
+def attach_recorder(session, recorder: Recorder, robot_stream=None, first_events=()):
     """Record everything `session` publishes (its `subscribe(callback)` hook, topics of
     `app.recorder_topics`). Joint states arrive as `{"names": [...], "positions": [...]}` and are recorded
-    as `foxglove.JointStates` plus `/tf` from the robot's kinematics. Returns the unsubscribe function."""
+    as `foxglove.JointStates` plus `/tf` from the robot's kinematics; each level file is attached the
+    first time it is played (when the session has `levels`). `first_events` are (topic, payload) pairs
+    handled as if published before everything else. Returns the unsubscribe function."""
     from app.recorder_tf import RobotStream
 
     stream = robot_stream or RobotStream(recorder)
     unknown: set[str] = set()
+    attached: set[int] = set()
 
     def on_event(name: str, payload: dict) -> None:
         if name == "/robot/joint_states" and "names" in payload:
             stream.update(dict(zip(payload["names"], map(float, payload["positions"]))))
-        elif name in TOPICS:
-            recorder.record(name, payload)
-        elif name not in unknown:  # say it once, not at 30 Hz
-            unknown.add(name)
-            log.warning("recorder: session topic %s is not a recording topic; not recorded", name)
+            return
+        if name not in TOPICS:
+            if name not in unknown:  # say it once, not at 30 Hz
+                unknown.add(name)
+                log.warning("recorder: session topic %s is not a recording topic; not recorded", name)
+            return
+        recorder.record(name, payload)
+        index = payload.get("level_index")
+        if name == "/session/mode" and isinstance(index, int) and index not in attached:
+            attached.add(index)
+            _attach_level(recorder, getattr(session, "levels", []), index)
 
+    for name, payload in first_events:
+        on_event(name, payload)
     return session.subscribe(on_event)
+
+
+def _attach_level(recorder: Recorder, levels, index: int) -> None:
+    if 0 <= index < len(levels):
+        path = Path(levels[index])
+        recorder.attach(Attachment.from_file(path, name=f"levels/{index:02d}-{path.name}"))
+
+
+def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=None,
+                   session_id: str | None = None, recover: bool = True) -> Recorder:
+    """Start recording a workstation session (`app.session.Session`): recover unfinished logs, open
+    `logs_dir/<time>-<id>.mcap` with the spec, URDF and starting library attached and the learner
+    settings as metadata, record the robot description and the session's current mode, and subscribe
+    to its events. `room` (robot.scene.Scene) places Darwin's torso in the world for `/tf`. The caller
+    closes the recorder after `session.close()` (so every event is delivered first)."""
+    from app.recorder_tf import RobotStream, RobotTransforms, robot_description
+    from app.replay import LIBRARY_ATTACHMENT, SPEC_ATTACHMENT, learner_metadata, library_snapshot
+    from robot.model import URDF_PATH
+
+    learner = session.learner
+    attachments = [Attachment(SPEC_ATTACHMENT, session.spec_text.encode("utf-8"), "application/xml"),
+                   Attachment.from_file(URDF_PATH)]
+    snapshot = library_snapshot(learner.library)
+    if snapshot is not None:
+        attachments.append(Attachment(LIBRARY_ATTACHMENT, snapshot, "application/json"))
+    recorder = start_recording(logs_dir, session_id, metadata={"learner": learner_metadata(learner)},
+                               attachments=attachments, recover=recover, shutdown_handlers=False)
+    recorder.record("/robot_description", robot_description(URDF_PATH.read_bytes()))
+    recorder.record("/session/event", {"event": "session_start", "details": {
+        "library": str(learner.library.path), "cases": learner.library.count(None)}})
+    placement = (room.robot_rotation(), room.robot_position) if room is not None else None
+    stream = RobotStream(recorder, RobotTransforms(torso_in_world=placement) if placement else None)
+    # the session announced its first mode before anyone listened: record where it stands now
+    mode = {"mode": session.mode, "level": session.level_name, "level_index": session.level_index,
+            "strategy": learner.strategy, "k": learner.k}
+    attach_recorder(session, recorder, stream, first_events=[("/session/mode", mode)])
+    recorder.before_close.append(lambda: recorder.record("/session/event", {"event": "session_end", "details": {}}))
+    return recorder
 
 
 def install_shutdown(recorder: Recorder, signals: Iterable[int] = (signal.SIGTERM, signal.SIGINT)) -> None:
