@@ -29,7 +29,7 @@ MIN_CASES = 4  # below this there are too few pairs to learn anything; equal wei
 @dataclass(frozen=True)
 class WeightFit:
     weights: np.ndarray                 # (K,) retrieval weights
-    calibration: tuple = (0.0, 0.0)     # g-hat = a + b * (weights . d)
+    calibration: tuple = (1.0, 0.0)     # g-hat = a + b * (weights . d); no evidence: expect the worst
     shrinkage: float = math.inf         # the lambda used (inf: equal weights)
     fallback: bool = False              # the fit collapsed and equal weights are used
     cv_errors: dict = field(default_factory=dict)  # lambda -> held-out retrieval error
@@ -67,9 +67,11 @@ def _union(a: tuple, b: tuple, c: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def solve_nonneg_ls(G: np.ndarray, h: np.ndarray, theta0: np.ndarray | None = None,
-                    max_iter: int = 1000, tol: float = 1e-10) -> np.ndarray:
+                    max_iter: int = 2000, block: int = 40, tol: float = 1e-10) -> np.ndarray:
     """min theta' G theta - 2 h' theta with theta[1:] >= 0 (theta[0], the intercept, is free), by
-    projected accelerated gradient descent on the Jacobi-scaled problem with step 1/L_max."""
+    projected accelerated gradient descent on the Jacobi-scaled problem with step 1/L_max. Every
+    `block` steps the free set the descent has found is tried exactly (one Newton step on it) and
+    kept if it satisfies the optimality (KKT) conditions, which ends the descent early."""
     dim = len(h)
     theta = np.zeros(dim)
     diag = np.diag(G).copy()
@@ -86,7 +88,7 @@ def solve_nonneg_ls(G: np.ndarray, h: np.ndarray, theta0: np.ndarray | None = No
     phi = start[idx] / scale
     phi[1:] = np.maximum(phi[1:], 0.0)
     z, t = phi.copy(), 1.0
-    for _ in range(max_iter):
+    for it in range(1, max_iter + 1):
         nxt = z - (Gs @ z - hs) / lipschitz
         nxt[1:] = np.maximum(nxt[1:], 0.0)
         t_next = 0.5 * (1.0 + math.sqrt(1.0 + 4.0 * t * t))
@@ -95,8 +97,37 @@ def solve_nonneg_ls(G: np.ndarray, h: np.ndarray, theta0: np.ndarray | None = No
         phi, t = nxt, t_next
         if float(step @ step) <= tol * tol * (1.0 + float(phi @ phi)):
             break
+        if it % block == 0:
+            exact = _kkt_polish(Gs, hs, phi)
+            if exact is not None:
+                phi = exact
+                break
     theta[idx] = phi * scale
     return theta
+
+
+def _kkt_polish(G, h, phi) -> np.ndarray | None:
+    """The exact minimiser on the free set of `phi` if it is optimal for the constrained problem."""
+    free = phi > 0
+    free[0] = True
+    sub, *_ = np.linalg.lstsq(G[np.ix_(free, free)], h[free], rcond=None)
+    if np.any(sub[1:] < 0):
+        return None
+    cand = np.zeros_like(phi)
+    cand[free] = sub
+    grad = G @ cand - h
+    if np.all(grad[~free] >= -1e-9 * (1.0 + np.abs(h).max())):
+        return cand
+    return None
+
+
+def calibrate(score: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(a, b >= 0) of the least-squares line y ~ a + b * score: g-hat's calibration."""
+    if len(y) < 2:
+        return (float(np.mean(y)) if len(y) else 0.0, 0.0)
+    X = np.stack([np.ones_like(score), score], axis=1)
+    ab = solve_nonneg_ls(X.T @ X / len(y), X.T @ y / len(y))
+    return float(ab[0]), float(ab[1])
 
 
 class WeightLearner:
@@ -120,13 +151,19 @@ class WeightLearner:
 
     # ------------------------------------------------------------ design
 
-    def _design(self, D, Y, pairs, extra=None) -> tuple[np.ndarray, np.ndarray]:
+    @staticmethod
+    def _pair_rows(D, Y, pairs, extra=None) -> tuple[np.ndarray, np.ndarray]:
+        """Per-feature distances (N, K) and targets (N,) of the pairs, with F2's extra pairs appended."""
         rows, cols = pairs
-        d = D[rows, cols].astype(np.float64)  # (N, K)
+        d = D[rows, cols].astype(np.float64)
         y = Y[rows, cols].astype(np.float64)
         if extra is not None and len(extra[1]):
             d = np.vstack([d, extra[0]])
             y = np.concatenate([y, extra[1]])
+        return d, y
+
+    def _design(self, D, Y, pairs, extra=None) -> tuple[np.ndarray, np.ndarray]:
+        d, y = self._pair_rows(D, Y, pairs, extra)
         parts = [np.ones((len(y), 1)), d[:, self.L]]
         if len(self.F):
             parts.append((d[:, self.F] @ self.fixed[self.F])[:, None])
@@ -184,16 +221,28 @@ class WeightLearner:
         return np.where(ok, Y[np.arange(len(s)), best], np.nan)
 
     def cross_validate(self, D, Y, allowed, fold_a, fold_c, extra=None) -> dict:
-        """Held-out retrieval error per lambda, and the per-anchor errors (for the 1-SE rule)."""
+        """Per lambda, the held-out losses: each held-out anchor's retrieval error (the solution distance
+        to its nearest training case) and, with F2's extra pairs, each held-out pair's squared error of
+        the calibrated prediction (how well the weighted distance predicts the loss of reuse)."""
         s_eq = scores(D, self.equal)
-        per = {lam: np.full(D.shape[0], np.nan) for lam in self.lambdas}
-        for f in np.unique(fold_a):
+        n_extra = 0 if extra is None else len(extra[1])
+        fold_x = self.rng.permutation(n_extra) % max(1, len(np.unique(fold_a)))
+        per = {lam: np.full(D.shape[0] + n_extra, np.nan) for lam in self.lambdas}
+        for i, f in enumerate(np.unique(fold_a)):
             train, test = fold_a != f, fold_a == f
             allowed_f = allowed & (fold_c != f)[None, :]
             e_eq = nearest_pairs(s_eq[train], allowed_f[train], self.k_e)
+            D_train, Y_train = D[train], Y[train]
+            extra_train = None if not n_extra else (extra[0][fold_x != i], extra[1][fold_x != i])
             for lam in self.lambdas:
-                w = self._fit_one(D[train], Y[train], allowed_f[train], lam, e_eq, extra=extra)[0]
-                per[lam][test] = self._held_out_errors(D[test], Y[test], allowed_f[test], w)
+                w, pairs, _, _ = self._fit_one(D_train, Y_train, allowed_f[train], lam, e_eq, extra=extra_train,
+                                               rounds=2)
+                per[lam][:D.shape[0]][test] = self._held_out_errors(D[test], Y[test], allowed_f[test], w)
+                if n_extra:
+                    d_fit, y_fit = self._pair_rows(D_train, Y_train, pairs, extra_train)
+                    a, b = calibrate(d_fit @ w, y_fit)
+                    held = fold_x == i
+                    per[lam][D.shape[0]:][held] = (a + b * (extra[0][held] @ w) - extra[1][held]) ** 2
         return per
 
     def choose_lambda(self, per: dict) -> float:
@@ -247,11 +296,8 @@ class WeightLearner:
             pairs = nearest_pairs(scores(D, w), allowed, self.k_e)
         calibration = (float(np.mean(Y)) if Y.size else 0.0, 0.0)
         if len(pairs[0]) >= 2:
-            s = (D[pairs[0], pairs[1]].astype(np.float64) @ w)
-            y = Y[pairs[0], pairs[1]].astype(np.float64)
-            X = np.stack([np.ones_like(s), s], axis=1)
-            ab = solve_nonneg_ls(X.T @ X / len(y), X.T @ y / len(y))
-            calibration = (float(ab[0]), float(ab[1]))
+            d, y = self._pair_rows(D, Y, pairs)
+            calibration = calibrate(d @ w, y)
         return WeightFit(weights=np.asarray(w, float), calibration=calibration, shrinkage=lam,
                          fallback=bool(collapsed), cv_errors=cv_errors, n_pairs=len(pairs[0]), n_cases=n,
                          n_cv=n_cv, theta=theta)

@@ -1,46 +1,48 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- The default feature spec of the slingshot task: the features of the paper's participant #3.
      Problem (from the state packet): score, level, birds left, pigs left, pig locations.
-     Solution (from the touch packet): launch angle and power. Outcome: the shot-result packet. -->
+     Solution (from the touch packet): launch angle and power. Outcome: the shot-result packet.
+     Values are selected as attributes (not through XPath number()), so Python reads the packet's
+     decimals exactly. -->
 <taskSpec name="slingshot">
   <problem packet="state">
     <feature name="score" type="int" weight="learn">
-      <extract>number(/state/@score)</extract>
+      <extract>/state/@score</extract>
       <metric name="range" min="0" max="100000"/>
     </feature>
     <feature name="level" type="string" weight="learn">
-      <extract>string(/state/@level)</extract>
+      <extract>/state/@level</extract>
       <metric name="equality"/>
     </feature>
     <feature name="birdsLeft" type="int" weight="learn">
-      <extract>number(/state/@birdsLeft)</extract>
+      <extract>/state/@birdsLeft</extract>
       <metric name="range" min="0" max="5"/>
     </feature>
     <feature name="pigsLeft" type="int" weight="learn">
-      <extract>number(/state/@pigsLeft)</extract>
+      <extract>/state/@pigsLeft</extract>
       <metric name="range" min="0" max="10"/>
     </feature>
     <!-- pig centres in world units; two pigs 3 units apart or more count as unrelated -->
     <feature name="pigs" type="pointset" weight="learn">
       <extract>/state/pigs/pig</extract>
-      <coord>number(@x)</coord>
-      <coord>number(@y)</coord>
+      <coord>@x</coord>
+      <coord>@y</coord>
       <metric name="pointset" scale="3"/>
     </feature>
   </problem>
   <solution packet="touch">
     <feature name="angle" type="float" weight="1">
-      <extract>number(/touch/launch/@angle)</extract>
+      <extract>/touch/launch/@angle</extract>
       <metric name="circular" period="360"/>
     </feature>
     <feature name="power" type="float" weight="1">
-      <extract>number(/touch/launch/@power)</extract>
+      <extract>/touch/launch/@power</extract>
       <metric name="range" min="0" max="1"/>
     </feature>
   </solution>
   <outcome packet="shotResult">
-    <score>number(/shotResult/@scoreGained)</score>
-    <killed>number(/shotResult/@pigsKilled)</killed>
+    <score>/shotResult/@scoreGained</score>
+    <killed>/shotResult/@pigsKilled</killed>
     <success>/shotResult/@won = 'true'</success>
   </outcome>
   <retrieval strategy="adaptive" k="1" target="solution-distance"/>

@@ -1,0 +1,127 @@
+"""Retrieval strategies: kNN agrees with a case-by-case computation, random is uniform, ties are
+broken at random with a seeded generator, the store is live."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from learner.library import CaseLibrary
+from learner.metrics import get_metric, PointSets
+from learner.retrieval import (AdaptiveRetriever, EmptyLibraryError, KNNRetriever, RandomRetriever,
+                               make_retriever, top_k)
+from learner.spec import parse_spec
+from learner_specs import SMALL_SPEC, toy_state, toy_touch
+
+SPEC = parse_spec(SMALL_SPEC)
+CHI2_999 = {9: 27.877, 19: 43.820}  # chi-square 99.9 % quantiles by degrees of freedom
+
+
+def library(cases) -> CaseLibrary:
+    lib = CaseLibrary(":memory:", "toy")
+    lib.reencode(SPEC)
+    lib.add_cases([(toy_state(s, pigs), toy_touch(a), None, None) for s, pigs, a in cases])
+    return lib
+
+
+def random_cases(n, rng):
+    return [(int(rng.integers(0, 100)), [tuple(rng.uniform(0, 9, 2)) for _ in range(rng.integers(0, 4))],
+             float(rng.uniform(-80, 80))) for _ in range(n)]
+
+
+def one_by_one_distance(q, case):
+    """The same distance, one case at a time, with the metric functions on single values."""
+    (qs, qp), (cs, cp) = q, case
+    d_score = min(abs(qs - cs) / 100.0, 1.0)
+
+    def ps(points):
+        arr = np.full((1, max(len(points), 1), 2), np.nan)
+        arr[0, :len(points)] = np.reshape(points, (-1, 2))
+        return PointSets(arr, np.array([len(points)]))
+
+    d_pigs = get_metric("pointset")(ps(qp), ps(cp), scale=3.0)[0]
+    return d_score + d_pigs
+
+
+def test_knn_agrees_with_one_by_one_distances():
+    rng = np.random.default_rng(1)
+    cases = random_cases(200, rng)
+    lib = library(cases)
+    knn = KNNRetriever(SPEC, k=5, seed=0).fit(lib.store())
+    for _ in range(20):
+        qs, qp, _ = random_cases(1, rng)[0]
+        got = knn.query({"score": qs, "pigs": qp}, 5)
+        expected = sorted(one_by_one_distance((qs, qp), (s, p)) for s, p, _ in cases)[:5]
+        np.testing.assert_allclose(got.distances, expected, rtol=1e-5, atol=1e-6)
+        assert len(set(got.case_ids)) == 5
+        assert got.weights == {"score": 1.0, "pigs": 1.0}
+        assert 0.0 <= got.confidence <= 1.0 and got.strategy == "knn"
+
+
+def test_random_retrieval_is_uniform():
+    lib = library(random_cases(10, np.random.default_rng(2)))
+    rnd = RandomRetriever(SPEC, k=1, seed=3).fit(lib.store())
+    draws = 5000
+    counts = np.bincount([rnd.query({"score": 50, "pigs": []}).rows[0] for _ in range(draws)], minlength=10)
+    expected = draws / 10
+    assert ((counts - expected) ** 2 / expected).sum() < CHI2_999[9]
+    assert counts.min() > 0
+
+
+def test_random_k_draws_distinct_cases_uniformly():
+    lib = library(random_cases(20, np.random.default_rng(4)))
+    rnd = RandomRetriever(SPEC, k=4, seed=5).fit(lib.store())
+    counts = np.zeros(20)
+    for _ in range(2000):
+        r = rnd.query({"score": 1, "pigs": [(1, 1)]})
+        assert len(set(r.rows.tolist())) == 4
+        counts[r.rows] += 1
+    expected = counts.sum() / 20
+    assert ((counts - expected) ** 2 / expected).sum() < CHI2_999[19]
+
+
+def test_ties_are_broken_at_random_reproducibly():
+    lib = library([(50, [(1, 1)], float(a)) for a in range(10)])  # ten identical problems
+    def draw(seed):
+        knn = KNNRetriever(SPEC, k=1, seed=seed).fit(lib.store())
+        return [knn.query({"score": 50, "pigs": [(1, 1)]}).case_ids[0] for _ in range(400)]
+    first = draw(11)
+    assert draw(11) == first                      # seeded
+    assert draw(12) != first
+    counts = np.bincount(first)[1:]
+    assert len(counts) == 10 and counts.min() > 15  # every tied case gets picked
+
+
+def test_top_k_orders_and_breaks_ties():
+    rng = np.random.default_rng(0)
+    s = rng.integers(0, 5, 1000).astype(float)
+    got = top_k(s, 50, rng)
+    assert np.all(np.diff(s[got]) >= 0) and len(set(got.tolist())) == 50
+    assert s[got].max() <= np.sort(s)[49]
+    assert len(top_k(s[:3], 10, rng)) == 3
+
+
+def test_k_larger_than_the_library_and_empty_library():
+    lib = library(random_cases(3, np.random.default_rng(0)))
+    r = KNNRetriever(SPEC, k=10).fit(lib.store())
+    assert len(r.query({"score": 1, "pigs": []}).case_ids) == 3
+    empty = CaseLibrary(":memory:", "toy")
+    empty.reencode(SPEC)
+    for cls in (AdaptiveRetriever, KNNRetriever, RandomRetriever):
+        with pytest.raises(EmptyLibraryError):
+            cls(SPEC).fit(empty.store()).query({"score": 1, "pigs": []})
+
+
+def test_cases_added_after_fit_are_retrieved_at_once():
+    lib = library(random_cases(30, np.random.default_rng(6)))
+    r = AdaptiveRetriever(SPEC, k=1).fit(lib.store())
+    cid = lib.add_case(toy_state(77, [(8.5, 8.5), (0.1, 0.1)]), toy_touch(12))
+    assert r.query({"score": 77, "pigs": [(8.5, 8.5), (0.1, 0.1)]}).case_ids == (cid,)
+
+
+def test_make_retriever_by_name():
+    assert isinstance(make_retriever(SPEC), AdaptiveRetriever)  # the spec's strategy
+    assert isinstance(make_retriever(SPEC, "random"), RandomRetriever)
+    with pytest.raises(ValueError, match="unknown retrieval strategy"):
+        make_retriever(SPEC, "psychic")
+    with pytest.raises(RuntimeError, match="not fitted"):
+        KNNRetriever(SPEC).query({"score": 1, "pigs": []})

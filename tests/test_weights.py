@@ -1,0 +1,151 @@
+"""Retrieval-weight learning (F1 with CV shrinkage; F2 option) on synthetic XML tasks, through the
+real library: it finds the features that matter and beats kNN when only some matter, does not lose to
+kNN when all matter, falls back on collapse, warm-starts, and its solver is exact."""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from learner.library import CaseLibrary
+from learner.outcome import Outcome
+from learner.retrieval import AdaptiveRetriever, KNNRetriever
+from learner.spec import parse_spec
+from learner.weights import solve_nonneg_ls
+from learner_specs import dense_task, sparse_task, synthetic_packets, synthetic_spec
+
+
+def fitted_library(spec, x, y) -> CaseLibrary:
+    lib = CaseLibrary(":memory:", "synthetic")
+    lib.reencode(spec)
+    lib.add_cases(synthetic_packets(x, y))
+    return lib
+
+
+def held_out_error(retriever, store, y_cases, xq, yq) -> float:
+    span = np.ptp(y_cases)
+    errs = [abs(y_cases[retriever.query({f"x{j}": float(v) for j, v in enumerate(q)}, 1).rows[0]] - t) / span
+            for q, t in zip(xq, yq)]
+    return float(np.mean(errs))
+
+
+def compare(task, n, seed, n_queries=150):
+    rng = np.random.default_rng(seed)
+    spec = parse_spec(synthetic_spec(8))
+    x, y, _ = task(n, rng)
+    lib = fitted_library(spec, x, y)
+    xq, _, yq = task(n_queries, rng)
+    ada = AdaptiveRetriever(spec, seed=seed).fit(lib.store())
+    knn = KNNRetriever(spec, seed=seed).fit(lib.store())
+    w = ada.model_.fit.weights
+    return held_out_error(ada, lib.store(), y, xq, yq), held_out_error(knn, lib.store(), y, xq, yq), w
+
+
+def test_learned_weights_pick_the_relevant_features_and_beat_knn():
+    results = [compare(sparse_task, 150, seed) for seed in range(3)]
+    for ada, knn, w in results:
+        assert w[:3].sum() / w.sum() > 0.8       # x0..x2 carry the weight (equal weights: 3/8)
+        assert ada < knn
+    assert np.mean([r[0] for r in results]) < 0.7 * np.mean([r[1] for r in results])
+
+
+def test_no_harm_when_every_feature_matters():
+    results = [compare(dense_task, 40, seed) for seed in range(6)]
+    diff = np.array([ada - knn for ada, knn, _ in results])
+    # not worse than kNN beyond the seed-to-seed noise of the difference
+    assert diff.mean() <= 2 * diff.std(ddof=1) / math.sqrt(len(diff)) + 1e-9
+    knn_mean = np.mean([r[1] for r in results])
+    assert diff.mean() < 0.1 * knn_mean
+
+
+def test_collapse_falls_back_to_equal_weights():
+    rng = np.random.default_rng(0)
+    spec = parse_spec(synthetic_spec(4))
+    x = rng.uniform(0, 1, (30, 4))
+    lib = fitted_library(spec, x, np.full(30, 0.5))  # one solution for every problem: nothing to learn
+    fit = AdaptiveRetriever(spec).fit(lib.store()).model_.fit
+    np.testing.assert_array_equal(fit.weights, np.ones(4))
+    assert fit.fallback or fit.shrinkage == math.inf
+
+
+def test_fixed_weights_are_kept():
+    rng = np.random.default_rng(1)
+    text = synthetic_spec(8).replace('<feature name="x7" type="float">', '<feature name="x7" type="float" weight="2.5">')
+    spec = parse_spec(text)
+    x, y, _ = sparse_task(120, rng)
+    lib = fitted_library(spec, x, y)
+    fit = AdaptiveRetriever(spec).fit(lib.store()).model_.fit
+    assert fit.weights[7] == 2.5
+    assert fit.weights[:3].sum() > fit.weights[3:7].sum()
+
+
+def test_warm_start_keeps_lambda_and_weights():
+    rng = np.random.default_rng(2)
+    spec = parse_spec(synthetic_spec(8))
+    x, y, _ = sparse_task(120, rng)
+    lib = fitted_library(spec, x, y)
+    r = AdaptiveRetriever(spec, seed=0).fit(lib.store())
+    first = r.model_.fit
+    assert first.cv_errors and first.n_cv == 120
+    x1, y1, _ = sparse_task(1, rng)
+    lib.add_cases(synthetic_packets(x1, y1))
+    r.fit(lib.store())
+    second = r.model_.fit
+    assert second.cv_errors == {} and second.shrinkage == first.shrinkage and second.n_cases == 121
+    assert np.abs(second.weights - first.weights).sum() < 0.25 * first.weights.sum()
+    # growing past the recheck threshold runs the cross-validation again
+    x2, y2, _ = sparse_task(40, rng)
+    lib.add_cases(synthetic_packets(x2, y2))
+    r.fit(lib.store())
+    assert r.model_.fit.cv_errors and r.model_.fit.n_cv == 161
+
+
+def brute_force_nnls(G, h):
+    """The exact minimiser by trying every set of free variables (intercept always free)."""
+    best, best_val = None, np.inf
+    dim = len(h)
+    for free_rest in itertools.product([False, True], repeat=dim - 1):
+        free = np.array([True, *free_rest])
+        theta = np.zeros(dim)
+        theta[free] = np.linalg.lstsq(G[np.ix_(free, free)], h[free], rcond=None)[0]
+        if np.any(theta[1:] < -1e-12):
+            continue
+        val = theta @ G @ theta - 2 * h @ theta
+        if val < best_val:
+            best, best_val = theta, val
+    return best
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_solver_matches_the_exact_constrained_minimum(seed):
+    rng = np.random.default_rng(seed)
+    X = np.hstack([np.ones((60, 1)), rng.uniform(0, 1, (60, 5)) * rng.uniform(0.01, 10, 5)])
+    y = X[:, 1:] @ rng.normal(0, 1, 5) + rng.normal(0, 0.1, 60)
+    G, h = X.T @ X / 60, X.T @ y / 60
+    np.testing.assert_allclose(solve_nonneg_ls(G, h), brute_force_nnls(G, h), atol=1e-6)
+
+
+def test_reuse_outcome_target_learns_from_trials():
+    """F2: every demonstration has the same solution (F1 has nothing to learn), but the robot's trials
+    failed whenever the reused case differed from the problem in x1."""
+    rng = np.random.default_rng(3)
+    base = synthetic_spec(3).replace("<retrieval strategy", '<outcome packet="r"><score>number(/r/@s)</score>'
+                                     "</outcome><retrieval target=\"reuse-outcome\" strategy")
+    spec = parse_spec(base)
+    x = rng.uniform(0, 1, (40, 3))
+    lib = fitted_library(spec, x, np.full(40, 0.5))
+    demos = lib.store()
+    for _ in range(120):
+        q = rng.uniform(0, 1, 3)
+        j = int(rng.integers(0, 40))
+        miss = abs(q[1] - x[j, 1])
+        score = 10000.0 * max(0.0, 1.0 - 3.0 * miss)
+        packets = synthetic_packets(q[None, :], [0.5])[0]
+        lib.add_trial(packets[0], packets[1], Outcome(score), reused=int(demos.ids[j]))
+    r = AdaptiveRetriever(spec, seed=0).fit(demos, lib.store("trial"))
+    w = r.model_.fit.weights
+    assert w[1] > w[0] + w[2]
+    f1 = AdaptiveRetriever(parse_spec(synthetic_spec(3)), seed=0).fit(demos, lib.store("trial"))
+    np.testing.assert_array_equal(f1.model_.fit.weights, np.ones(3))  # F1 alone learns nothing here
