@@ -30,9 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _app_speed_sections() -> dict:
-    from app import speed
+    from app import recorder_speed, speed
 
-    return {"app": speed.section}
+    return {"app": speed.section, "recorder": recorder_speed.section}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -94,10 +94,10 @@ _TOPICS = [
         ["state_xml", "touch_xml", "provenance", "outcome"]),
         True, "a Darwin shot with its outcome, the cases it reused and the strategy"),
     Topic("/learner/retrieval", _own("Retrieval", "A retrieval: the query, the k cases found and why.", {
-        "strategy": _STR, "k": _INT, "query": _VALUES, "case_ids": _list(_INT),
+        "strategy": _STR, "k": _INT, "state_xml": _XML, "query": _VALUES, "case_ids": _list(_INT),
         "distances": _list(_NUM), "weights": {"type": "object"}, "confidence": _NUM,
         "solution": _VALUES}, ["strategy", "case_ids", "distances"]),
-        False, "query features, retrieved ids, distances, weights, confidence, adapted solution"),
+        False, "the state (replay re-runs it), retrieved ids, distances, weights, confidence, solution"),
     Topic("/learner/weights", _own("Weights", "Retrieval weights after a fit.", {
         "weights": {"type": "object", "description": "feature name -> weight"},
         "n_cases": _INT, "method": _STR}, ["weights"]),
@@ -105,7 +105,7 @@ _TOPICS = [
     Topic("/learner/spec", _own("FeatureSpec", "The feature spec applied to the library.", {
         "xml": {"type": "string"}, "sha256": _STR, "task": _STR, "re_encoded": _INT},
         ["xml", "sha256"]),
-        True, "each applied feature spec, full XML (the first is the spec the session started with)"),
+        True, "each feature spec applied during the session, full XML (the starting one is an attachment)"),
     Topic("/learner/metrics", _own("LearnerMetrics", "Running totals for plots, derived by the recorder.", {
         "library_size": _INT, "demonstrations": _INT, "trials": _INT, "revised": _INT,
         "last_trial_score": _NUM, "last_trial_log_score": _NUM, "mean_trial_log_score": _NUM,
@@ -114,7 +114,7 @@ _TOPICS = [
     Topic("/session/mode", _own("ModeChange", "The session's mode, level or learner setting changed.", {
         "mode": _STR, "level": _STR, "level_index": _INT, "strategy": _STR, "k": _INT},
         ["mode", "level"]),
-        False, "mode (teach / robot / together), level, strategy and k, on every change"),
+        False, "mode (teach / darwin / together), level, strategy and k, on every change"),
     Topic("/session/event", _own("SessionEvent", "Something that happened in the session.", {
         "event": _STR, "details": {"type": "object"}}, ["event"]),
         False, "session start / end, turns, interruptions, requests for help, errors"),

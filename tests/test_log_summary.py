@@ -102,3 +102,14 @@ def test_layout_names_only_recorded_fields(tmp_path, capsys):
 
     with pytest.raises(ValueError, match="does not write"):
         _path("/learner/metrics", "no_such_field", "x")
+
+
+def test_readme_documents_every_topic():
+    from pathlib import Path
+
+    from app.recorder_topics import TOPICS
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    section = readme[readme.index("## Recordings"):]
+    for t in TOPICS.values():
+        assert f"| `{t.name}` | `{t.schema_name}` | {'yes' if t.library_changing else ''} |" in section
