@@ -211,3 +211,15 @@ def test_game_time_starts_at_zero_after_settling_and_advances_in_steps():
     assert g.time == pytest.approx(3 * DT)
     with pytest.raises(ValueError):
         g.step(float("nan"))
+
+
+def test_pig_pushed_out_of_the_world_counts_as_killed():
+    xml = (b'<Level width="1"><Camera x="0" y="0" minWidth="15" maxWidth="20"/><Birds><Bird type="BirdRed"/>'
+           b'<Bird type="BirdRed"/></Birds><Slingshot x="-6" y="-2.5"/><GameObjects>'
+           b'<Pig type="BasicBig" x="8.3" y="-3.005"/></GameObjects></Level>')
+    g = Game(parse_level(xml, "edge.xml"))
+    pig = g.things("pig")[0].body.position
+    out = g.launch(*ballistics.solutions_through(g, (pig.x, pig.y))[0])
+    # the big pig survives the hit (80 HP), which scores damage points, then leaves past x = 8.75
+    damage_points = out.score_gained - catalog.PIG_POINTS - catalog.UNUSED_BIRD_POINTS
+    assert out.pigs_killed == 1 and out.won and damage_points > catalog.MIN_DAMAGE_POINTS

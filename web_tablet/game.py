@@ -70,6 +70,7 @@ MIN_IMPACT_SPEED = 0.2       # hits slower than this cannot damage anything
 TRAJECTORY_MAX_POINTS = 2000
 OUT_OF_WORLD_BELOW = catalog.GROUND_Y - 10.0
 PHASES = ("aiming", "flying", "won", "lost")
+QUEUE_SPACING = 0.5          # units between waiting birds
 
 
 class LaunchError(ValueError):
@@ -505,6 +506,11 @@ def launch_state(anchor, angle_deg: float, power: float) -> tuple[tuple[float, f
     return (anchor[0] - pull * c, anchor[1] - pull * s), (speed * c, speed * s)
 
 
+def queue_position(sling, slot: int, radius: float) -> tuple[float, float]:
+    """Where the `slot`-th waiting bird sits on the ground behind the slingshot (slot 1 is next)."""
+    return sling[0] - 0.1 - QUEUE_SPACING * slot, catalog.GROUND_Y + radius
+
+
 def _box_world(x, y, angle, w, h) -> list[tuple[float, float]]:
     c, s = math.cos(angle), math.sin(angle)
     return [(x + px * c - py * s, y + px * s + py * c)
@@ -660,6 +666,7 @@ class Game:
             else:
                 slot = i if w.phase == "aiming" else i + 1
                 hop = 0.15 * max(0.0, math.sin(2 * math.pi * (w.time * 0.7 + w.hop_phase[w.fired + i]))) ** 8
-                x, y, state = w.sling[0] - 0.3 - 0.6 * slot, catalog.GROUND_Y + r + hop, "waiting"
+                x, y = queue_position(w.sling, slot, r)
+                y, state = y + hop, "waiting"
             out.append(Drawable("bird", tid, type_, "", x, y, 0.0, 1.0, circle=(x, y, r), state=state))
         return out

@@ -11,10 +11,9 @@ from dataclasses import dataclass, field
 
 from lxml import etree
 
-from web_tablet.game import Game, ShotOutcome
+from web_tablet.game import PHASES, Game, ShotOutcome
 
 MAX_PACKET_BYTES = 2_000_000
-PHASES = ("aiming", "flying", "won", "lost")
 SOURCES = ("teacher", "robot")
 BIRD_STATES = ("waiting", "ready", "flying")
 REASONS = ("not-near-bird", "too-short", "backward", "bird-flying", "level-over")

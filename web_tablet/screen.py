@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from web_tablet import catalog
+from web_tablet.game import queue_position
 from web_tablet.level import Level
 
 SCREEN_W, SCREEN_H = 1024, 768
@@ -42,7 +43,8 @@ class Screen:
     def from_level(cls, level: Level) -> "Screen":
         cam = level.camera
         anchor = level.slingshot.anchor
-        xs = [anchor[0]] + [o.x + s * o.extent()[0] for o in level.objects() for s in (-1, 1)]
+        last_bird = queue_position((level.slingshot.x, level.slingshot.y), len(level.birds), 0.3)[0] - 0.3
+        xs = [anchor[0], last_bird] + [o.x + s * o.extent()[0] for o in level.objects() for s in (-1, 1)]
         ys = [anchor[1]] + [o.y + o.extent()[1] for o in level.objects()]
         reach = max(abs(x - cam.x) for x in xs) + 1.0
         width = min(max(2 * reach, cam.min_width), cam.max_width)
