@@ -223,3 +223,19 @@ def test_pig_pushed_out_of_the_world_counts_as_killed():
     # the big pig survives the hit (80 HP), which scores damage points, then leaves past x = 8.75
     damage_points = out.score_gained - catalog.PIG_POINTS - catalog.UNUSED_BIRD_POINTS
     assert out.pigs_killed == 1 and out.won and damage_points > catalog.MIN_DAMAGE_POINTS
+
+
+def test_same_outcome_in_separate_processes_whatever_the_hash_seed():
+    import os
+    import subprocess
+    import sys
+    code = ("from web_tablet.game import Game; from web_tablet.level import load_level;"
+            "from web_tablet.levels import bundled_level_paths as b;"
+            "g = Game(load_level(b()[3])); o = [g.launch(a, 0.95) for a in (25.0, 40.0)];"
+            "print(o, sorted((t.id, t.body.position.x, t.body.position.y) for t in g.things()))")
+    outs = []
+    for seed in ("1", "12345"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        outs.append(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                   check=True).stdout)
+    assert outs[0] == outs[1] and "ShotOutcome" in outs[0]

@@ -95,6 +95,12 @@ def test_unknown_elements_warn_and_are_ignored():
     assert len(level.blocks) == 1
 
 
+def test_decimal_comma_is_read_as_a_point():
+    level = parse_level(GOOD.replace(b'x="2"', b'x="2,25"'), "x.xml")
+    assert level.pigs[0].x == 2.25
+    assert any("line 11: <Pig> x='2,25' read as 2.25" in r for r in level.repairs)
+
+
 def test_sunken_object_is_lifted_onto_the_ground():
     data = GOOD.replace(b'y="-3.285"', b'y="-4"')
     level = parse_level(data, "x.xml")

@@ -7,7 +7,7 @@ strict where a file has no usable level. What the reader repairs is listed in `L
   they are closed late (the rest of the level nested inside them) is read by element, not by nesting;
 - the legacy 2016 form (`<BirdsAmount>N</BirdsAmount>`, no Camera, Slingshot or bird types) gets N red
   birds, the generator's camera and slingshot, and a width wide enough for its objects;
-- objects sunk into the ground are lifted onto it.
+- objects sunk into the ground are lifted onto it; a decimal comma (`5,25`) is read as a point.
 Unknown elements are ignored with a warning. Bad values (unknown types or materials, NaN, huge numbers)
 raise `LevelError`, whose message is `FILE:LINE[:COL]: message`.
 """
@@ -303,8 +303,12 @@ class _Reader:
             if default is None:
                 raise self.error(el, f"<{el.tag}> has no {attr} attribute")
             return default
+        text = raw.strip()
+        if re.fullmatch(r"[-+]?\d+,\d+", text):     # written on a comma-decimal machine (.NET culture)
+            text = text.replace(",", ".")
+            self.repairs.append(f"line {el.sourceline}: <{el.tag}> {attr}={raw!r} read as {text} (decimal comma)")
         try:
-            v = float(raw.strip())
+            v = float(text)
         except ValueError:
             raise self.error(el, f"<{el.tag}> {attr}={raw!r} is not a number") from None
         if not math.isfinite(v):
