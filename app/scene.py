@@ -30,7 +30,8 @@ GAME_ROOT = "/tablet/game"
 SPEECH_NODE = "/darwin_speech"
 FINGER_NODE = "/fingertip"
 LAYER_M = 0.0006        # height of the game's drawing above the glass (avoids z-fighting)
-OBJECT_THICKNESS_M = 0.0012
+OBJECT_THICKNESS_M = 0.0006
+ENVIRONMENT_INTENSITY = 0.3
 
 SKY = (178, 220, 245)
 GROUND = (122, 170, 80)
@@ -52,6 +53,12 @@ def colour_of(kind: str, material: str, type_: str, health: float) -> tuple[int,
         base = KIND_COLOURS.get(kind) or MATERIAL_COLOURS.get(material or kind, (180, 180, 180))
     shade = 0.45 + 0.55 * max(0.0, min(1.0, health))
     return tuple(int(c * shade) for c in base)
+
+
+def srgb_to_linear(colours: np.ndarray) -> np.ndarray:
+    """viser hands per-instance colours to three.js as linear values (unlike a node's `color`, which
+    it treats as sRGB); converting keeps a wood block the same brown as a wooden box."""
+    return (255.0 * (np.asarray(colours, dtype=float) / 255.0) ** 2.2).round().astype(np.uint8)
 
 
 def _prism(outline: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -156,10 +163,10 @@ class Scene:
         self._last_speech = None
         s = server.scene
         s.set_up_direction("+z")
-        s.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255), ground_color=(120, 110, 100), intensity=1.2)
-        s.add_light_directional("/light/sun", color=(255, 250, 240), intensity=1.6,
-                                wxyz=viser.transforms.SO3.from_rpy_radians(0.6, 0.5, 0.0).wxyz,
-                                position=(0.6, 0.4, 1.8), cast_shadow=False)
+        # viser's default lights, and a dimmed environment map: at full strength its reflections wash out
+        # every surface that faces up (the table, the tablet's game)
+        s.configure_environment_map("warehouse", environment_intensity=ENVIRONMENT_INTENSITY)
+        s.configure_default_lights(cast_shadow=False)  # software WebGL draws shadow acne on every box
         s.add_grid("/floor", width=4.0, height=4.0, cell_size=0.25, plane="xy")
         for box in room.boxes():
             s.add_box(f"/room/{box.name}", dimensions=box.size, color=tuple(int(255 * c) for c in box.color),
@@ -174,7 +181,7 @@ class Scene:
                                   anchor="bottom-center", font_screen_scale=1.1, visible=False)
         self.finger = s.add_icosphere(FINGER_NODE, radius=0.006, color=(255, 120, 0), visible=False)
         self.trajectory = s.add_point_cloud(f"{GAME_ROOT}/trajectory", np.zeros((1, 3), np.float32),
-                                            (255, 255, 255), point_size=0.002, point_shape="circle",
+                                            (255, 255, 255), point_size=0.0009, point_shape="circle",
                                             visible=False)
         self.band = s.add_line_segments(f"{GAME_ROOT}/band", np.zeros((2, 2, 3), np.float32), (90, 50, 30),
                                         thickness=0.0012, visible=False)
@@ -185,7 +192,8 @@ class Scene:
         w, h = p.screen_size
         s.add_frame(TABLET_ROOT, show_axes=False, position=p.center, wxyz=p.wxyz)
         # The glass: sky-coloured, and the node that takes the teacher's drags.
-        self.screen = s.add_box(SCREEN_NODE, dimensions=(w, h, 0.0008), color=SKY, position=(0.0, 0.0, 0.0))
+        self.screen = s.add_box(SCREEN_NODE, dimensions=(w, h, 0.0008), color=SKY, position=(0.0, 0.0, 0.0),
+                                cast_shadow=False, receive_shadow=False)
         s.add_frame(GAME_ROOT, show_axes=False)
 
     def set_level(self, screen: Screen) -> None:
@@ -253,7 +261,7 @@ class Scene:
         h.batched_positions = pos
         h.batched_wxyzs = wxyz
         h.batched_scales = scale
-        h.batched_colors = colours
+        h.batched_colors = srgb_to_linear(colours)
         if n and not h.visible:
             h.visible = True
 

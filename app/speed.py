@@ -1,0 +1,105 @@
+"""The app's section of `teachpad bench speed`: server CPU per frame at 30 Hz with one connected
+browser-like client, teacher release to case committed, start of Darwin's turn to his first motion
+frame. Printed, never asserted."""
+from __future__ import annotations
+
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import msgspec.msgpack
+import viser
+import viser._messages as vm
+import websockets.sync.client
+
+from bench.speed import Measurement
+
+SECTION = "app"
+RUN_SECONDS = 4.0
+
+
+def _client(port: int) -> tuple[object, threading.Thread]:
+    """One websocket client that registers with a camera message and then reads everything sent."""
+    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
+                                        max_size=None)
+    ws.send(msgspec.msgpack.encode(vm.ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.0, 0.0, 0.5), fov=1.0, near=0.01, far=100.0,
+        image_height=720, image_width=1280, look_at=(0.0, 0.0, 0.4), up_direction=(0.0, 0.0, 1.0),
+    ).as_serializable_dict()))
+
+    def drain():
+        try:
+            for _ in ws:
+                pass
+        except websockets.exceptions.ConnectionClosed:
+            pass
+
+    t = threading.Thread(target=drain, daemon=True)
+    t.start()
+    return ws, t
+
+
+def _wait(cond, timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.005)
+    return True
+
+
+def _teacher_shot(session) -> None:
+    bird = session.tablet.screen.bird_px()
+    session.teacher_drag_start(bird)
+    session.teacher_drag_end((bird[0] - 80.0, bird[1] + 40.0))
+
+
+def section() -> list[Measurement]:
+    from app.server import Workstation
+    from app.session import Settings
+
+    out: list[Measurement] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        ws = Workstation(port=0, library_path=Path(tmp) / "lib.sqlite",
+                         settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
+        try:
+            client, reader = _client(ws.port)
+            _wait(lambda: ws.server.get_clients())
+            n0, c0, t0 = len(ws.frame_seconds), time.process_time(), time.perf_counter()
+            _wait(lambda: time.perf_counter() - t0 >= RUN_SECONDS, RUN_SECONDS + 1)
+            frames = len(ws.frame_seconds) - n0 if len(ws.frame_seconds) < 300 else round(
+                (time.perf_counter() - t0) * 30)
+            cpu = time.process_time() - c0
+            wall = time.perf_counter() - t0
+            out.append(Measurement(SECTION, "server CPU per frame, 30 Hz, one client (idle level)",
+                                   1e3 * cpu / max(frames, 1), "ms", note=f"{frames} frames"))
+            out.append(Measurement(SECTION, "server CPU share of one core at 30 Hz", 100 * cpu / wall, "%",
+                                   target="<= 40 %"))
+            commits, turns = [], []
+            for _ in range(3):
+                _wait(lambda: ws.session.phase == "teacher" and ws.session.tablet.game.phase == "aiming", 30)
+                _teacher_shot(ws.session)
+                ws.session.worker.wait_idle()
+                _wait(lambda: ws.session.commit_latency is not None)
+                commits.append(ws.session.commit_latency)
+                ws.session.commit_latency = None
+                _wait(lambda: ws.session.phase in ("teacher", "over"), 30)
+                if ws.session.phase == "over":
+                    ws.session.restart_level()
+                ws.session.first_motion_latency = None
+                ws.session.start_darwin_turn()
+                if _wait(lambda: ws.session.first_motion_latency is not None, 10):
+                    turns.append(ws.session.first_motion_latency)
+                _wait(lambda: ws.session.phase in ("teacher", "over"), 30)
+                if ws.session.phase == "over":
+                    ws.session.restart_level()
+            out.append(Measurement(SECTION, "teacher release -> case committed (median of 3)",
+                                   1e3 * sorted(commits)[len(commits) // 2], "ms", target="<= 20 ms"))
+            if turns:
+                out.append(Measurement(SECTION, "Darwin's turn start -> first motion frame (median)",
+                                       1e3 * sorted(turns)[len(turns) // 2], "ms", target="<= 150 ms"))
+            client.close()
+        finally:
+            ws.stop()
+    return out
