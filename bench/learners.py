@@ -22,10 +22,11 @@ import numpy as np
 
 import learner.mlkr  # noqa: F401  (registers the "softnn" strategy)
 import learner.relief  # noqa: F401  (registers the "rrelieff" strategy)
+import web_tablet
 from learner.core import Learner
 from learner.library import CaseLibrary
 
-DEFAULT_SPEC = Path(__file__).resolve().parent.parent / "web_tablet" / "default_spec.xml"
+DEFAULT_SPEC = Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
 STRATEGIES = ("adaptive", "knn", "random", "rrelieff", "softnn", "f2", "ask")
 RETRIEVER_OF = {"f2": "adaptive", "ask": "adaptive"}
 ASK_QUANTILE = 0.7

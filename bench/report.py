@@ -64,7 +64,8 @@ def plot_learning_curves(path: Path, results: list[R.JobResult]) -> None:
                 for j, x in enumerate(xs):
                     before = [y for d, y in pts if d <= x]
                     ys[i, j] = before[-1] if before else np.nan
-            mean = np.nanmean(np.where(np.isnan(ys), np.nan, ys), axis=0) if np.any(~np.isnan(ys)) else ys[0]
+            counts = (~np.isnan(ys)).sum(axis=0)
+            mean = np.where(counts > 0, np.nansum(ys, axis=0) / np.maximum(counts, 1), np.nan)
             ax.plot(xs, mean, marker=".", label=PAPER_LABEL.get(strategy, strategy))
         ax.set_title(level, fontsize=9)
         ax.set_xlabel("demonstrations on this level")
@@ -95,7 +96,10 @@ def plot_weights(path: Path, results: list[R.JobResult]) -> None:
     ax.set_xticklabels(features, rotation=20, fontsize=8)
     ax.set_ylabel("weight (sum 1)")
     ax.set_title("Learned retrieval weights after teaching (Fig. 7), mean ± sd over seeds", fontsize=10)
-    ax.legend(fontsize=7)
+    if strategies:
+        ax.legend(fontsize=7)
+    else:
+        ax.text(0.5, 0.5, "no strategy with learned weights in this run", ha="center", transform=ax.transAxes)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

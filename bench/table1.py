@@ -63,6 +63,17 @@ def summarise(done: list[R.JobResult], meta: dict) -> dict:
             "demonstrations": R.demonstrations_summary(done), "weights": R.weights_summary(done)}
 
 
+def jsonable(obj):
+    """The summary for JSON: every (mean, sd, n) triple as {"mean", "sd", "n"}, keys as strings."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, tuple) and len(obj) == 3 and isinstance(obj[2], int):
+        return {"mean": obj[0], "sd": obj[1], "n": obj[2]}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    return obj
+
+
 def _machine_text() -> str:
     m = machine()
     return f"{m['cpus']} CPUs ({m['processor']}), {m['platform']}, Python {m['python']}"
@@ -105,7 +116,7 @@ def _cli(args) -> int:
         print(f"teachpad bench table1: {e}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(summary, indent=1, default=list))
+        print(json.dumps(jsonable(summary), indent=1))
     else:
         print(f"table1: {summary['seconds']:.0f} s; report in {summary['files']['report']}")
     return 0
