@@ -239,3 +239,21 @@ def test_same_outcome_in_separate_processes_whatever_the_hash_seed():
         outs.append(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                                    check=True).stdout)
     assert outs[0] == outs[1] and "ShotOutcome" in outs[0]
+
+
+def test_real_levels_at_rest_after_loading_stay_put(sciencebirds_levels):
+    at_rest = 0
+    for path in sciencebirds_levels:
+        g = Game(load_level(path))
+        if not g.settled():
+            continue                       # a level that keeps moving (a collapsing generated tower)
+        at_rest += 1
+        start = poses(g)
+        g.step(5.0)
+        end = poses(g)
+        assert end.keys() == start.keys(), path
+        moved = [tid for tid, (x, y, a, hp) in start.items()
+                 if math.hypot(end[tid][0] - x, end[tid][1] - y) > 0.05 or abs(end[tid][2] - a) > 0.05]
+        assert len(moved) <= max(1, len(start) // 20), (path, moved)
+        assert g.score == 0, path
+    assert at_rest >= 18                   # all but the unstable ones

@@ -59,6 +59,7 @@ COLLISION_SLOP = 0.005
 SLEEP_TIME = 0.5
 IDLE_SPEED = 0.03
 SETTLE_SECONDS = 8.0
+SETTLE_MIN_SECONDS = 1.0     # overlaps are pushed apart by position correction, invisible in velocities
 SETTLE_SPEED = 0.05          # units/s
 SETTLE_SPIN = 0.1            # rad/s
 BIRD_REST_STEPS = 25         # a bird slower than BIRD_REST_SPEED for this many steps is at rest
@@ -71,6 +72,7 @@ TRAJECTORY_MAX_POINTS = 2000
 OUT_OF_WORLD_BELOW = catalog.GROUND_Y - 10.0
 PHASES = ("aiming", "flying", "won", "lost")
 QUEUE_SPACING = 0.5          # units between waiting birds
+BIRD_FILTER = pymunk.ShapeFilter(group=1)
 
 
 class LaunchError(ValueError):
@@ -249,6 +251,7 @@ class _World:
         shape.density = density
         shape.friction = math.sqrt(catalog.BIRD_FRICTION)
         shape.elasticity = bounce
+        shape.filter = BIRD_FILTER      # a split bird's parts and an egg do not collide with each other
         thing = Thing(tid, kind, type_, "", 1.0, 1.0, 0.0, True, body, shape)
         self._register(thing)
         return thing
@@ -529,9 +532,10 @@ class Game:
     def _settle(self) -> None:
         w = self._w
         w.immortal = True
+        min_steps = round(SETTLE_MIN_SECONDS / catalog.DT)
         for i in range(round(SETTLE_SECONDS / catalog.DT)):
             w.step_once()
-            if i % CHECK_EVERY == 0 and w.settled():
+            if i >= min_steps and i % CHECK_EVERY == 0 and w.settled():
                 break
         w._remove_out_of_world()
         w.immortal = False
