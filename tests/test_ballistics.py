@@ -1,4 +1,4 @@
-"""The ballistic helper: its flight is the simulated one, and its solutions pass through the target."""
+"""Ballistics: the predicted flight is the simulated one, and the solutions pass through the target."""
 from __future__ import annotations
 
 import pytest
