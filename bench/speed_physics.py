@@ -1,6 +1,6 @@
 """The physics part of `teachpad bench speed`: how much faster than real time a shot simulates to rest,
 on the heaviest real Science Birds level beside the checkout and on every bundled level, plus the cost
-of loading (with its settle phase) and of a snapshot / restore pair."""
+of loading (with its settle phase), of a snapshot / restore pair and of a state packet."""
 from __future__ import annotations
 
 import os
@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from bench.speed import Measurement, median_seconds
+from web_tablet import packets
 from web_tablet.game import Game
 from web_tablet.level import Level, load_level
 from web_tablet.levels import bundled_level_paths
@@ -76,6 +77,11 @@ def section() -> list[Measurement]:
         game = Game(heavy)
         out.append(Measurement(SECTION, f"snapshot + restore ({heavy.name})",
                                median_seconds(lambda: game.restore(game.snapshot()), 9) * 1e3, "ms"))
+        text = packets.state_packet(game, 0)
+        out.append(Measurement(SECTION, f"state packet build ({heavy.name}, {len(text)} bytes)",
+                               median_seconds(lambda: packets.state_packet(game, 0), 21) * 1e3, "ms"))
+        out.append(Measurement(SECTION, f"state packet parse ({heavy.name})",
+                               median_seconds(lambda: packets.parse_state_packet(text), 21) * 1e3, "ms"))
     for path in bundled_level_paths():
         level = load_level(path)
         wall, cpu = shot_ratios(level)

@@ -646,18 +646,24 @@ class Game:
         w = self._w
         out: list[Drawable] = [Drawable("slingshot", "slingshot", "Slingshot", "", w.sling[0], w.sling[1], 0.0, 1.0)]
         out += w.platforms
-        for t in self.things():
-            b = t.body
-            angle = math.degrees(b.angle)
-            d = Drawable(t.kind, t.id, t.type, t.material, b.position.x, b.position.y, angle, t.health,
-                         state="flying" if t.kind in ("bird", "egg") else "")
-            if isinstance(t.shape, pymunk.Circle):
-                d.circle = (b.position.x, b.position.y, t.shape.radius)
-            else:
-                d.polygon = [tuple(b.local_to_world(v)) for v in t.shape.get_vertices()]
-            out.append(d)
+        out += [self._drawable(t) for t in self.things()]
         out += self._queued_birds()
         return out
+
+    def birds(self) -> list[Drawable]:
+        """The birds only: flying ones (with eggs) first, then the ready and the waiting ones."""
+        return [self._drawable(t) for t in self.things() if t.kind in ("bird", "egg")] + self._queued_birds()
+
+    @staticmethod
+    def _drawable(t: Thing) -> Drawable:
+        b = t.body
+        d = Drawable(t.kind, t.id, t.type, t.material, b.position.x, b.position.y, math.degrees(b.angle), t.health,
+                     state="flying" if t.kind in ("bird", "egg") else "")
+        if isinstance(t.shape, pymunk.Circle):
+            d.circle = (b.position.x, b.position.y, t.shape.radius)
+        else:
+            d.polygon = [tuple(b.local_to_world(v)) for v in t.shape.get_vertices()]
+        return d
 
     def _queued_birds(self) -> list[Drawable]:
         w = self._w

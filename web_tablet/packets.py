@@ -46,18 +46,19 @@ def state_packet(game: Game, seq: int, level_index: int = 0) -> str:
     etree.SubElement(root, "slingshot", x=_f(sling.x), y=_f(sling.y), anchorX=_f(game.anchor[0]),
                      anchorY=_f(game.anchor[1]))
     groups = {k: etree.SubElement(root, k) for k in ("birds", "pigs", "blocks", "tnts")}
-    for d in game.drawables():
+    for d in game.birds():
         if d.kind == "bird":
             etree.SubElement(groups["birds"], "bird", id=d.id, type=d.type, state=d.state, x=_f(d.x), y=_f(d.y))
-        elif d.kind == "pig":
-            etree.SubElement(groups["pigs"], "pig", id=d.id, type=d.type, x=_f(d.x), y=_f(d.y),
-                             angle=_f(d.angle), health=_f(d.health))
-        elif d.kind == "block":
-            etree.SubElement(groups["blocks"], "block", id=d.id, type=d.type, material=d.material, x=_f(d.x),
-                             y=_f(d.y), angle=_f(d.angle), health=_f(d.health))
-        elif d.kind == "tnt":
-            etree.SubElement(groups["tnts"], "tnt", id=d.id, x=_f(d.x), y=_f(d.y), angle=_f(d.angle),
-                             health=_f(d.health))
+    for t in game.things():
+        pos, angle, health = t.body.position, _f(math.degrees(t.body.angle)), _f(t.health)
+        if t.kind == "pig":
+            etree.SubElement(groups["pigs"], "pig", id=t.id, type=t.type, x=_f(pos.x), y=_f(pos.y), angle=angle,
+                             health=health)
+        elif t.kind == "block":
+            etree.SubElement(groups["blocks"], "block", id=t.id, type=t.type, material=t.material, x=_f(pos.x),
+                             y=_f(pos.y), angle=angle, health=health)
+        elif t.kind == "tnt":
+            etree.SubElement(groups["tnts"], "tnt", id=t.id, x=_f(pos.x), y=_f(pos.y), angle=angle, health=health)
     return _text(root)
 
 
