@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from app import tablet_space
-from robot import behaviour, gesture, ik
-from robot.model import SITTING_POSE, DarwinModel
+from robot import gesture, ik
+from robot.behaviour import Behaviours, event_for_shot
+from robot.model import ARM_JOINTS, SITTING_POSE, DarwinModel
 from robot.scene import Scene as Room
 
 REACTION_SECONDS = 1.5   # Darwin's reaction plays this long before his next turn starts
@@ -26,9 +27,10 @@ class Reaction:
 
 
 class MotionPlayer:
-    def __init__(self, room: Room, model: DarwinModel | None = None):
+    def __init__(self, room: Room, model: DarwinModel | None = None, seed: int = 0):
         self.room = room
         self.model = model or DarwinModel()
+        self.behaviours = Behaviours(seed=seed, scene=room, model=self.model)
         self._joints = dict(SITTING_POSE)
         self._traj = None            # the touch or retreat trajectory being played
         self._kind = ""
@@ -48,7 +50,8 @@ class MotionPlayer:
         return dict(self._joints)
 
     def finger_world(self) -> np.ndarray:
-        tip = self.model.fk("right", [self._joints[n] for n in ("r_sho_pitch", "r_sho_roll", "r_el")])
+        arm = self._traj.arm if self._traj is not None else "right"
+        tip = self.model.fk(arm, [self._joints[n] for n in ARM_JOINTS[arm]])
         return self.room.torso_to_world(tip)
 
     def finger_px(self) -> tuple[float, float]:
@@ -56,7 +59,7 @@ class MotionPlayer:
 
     def finger_on_screen(self) -> bool:
         t = self._traj
-        return t is not None and self._kind == "touch" and t.t_touch_down <= self._t < t.t_lift
+        return t is not None and self._kind == "touch" and t.touching(self._t)
 
     def drag_seconds(self) -> float:
         t = self._traj
@@ -65,7 +68,8 @@ class MotionPlayer:
     # ---- commands -------------------------------------------------------------------------------
     def touch(self, start_px, end_px) -> dict:
         """Plan and start the drag from `start_px` to `end_px`; returns the motion (for observers)."""
-        traj = gesture.plan_touch(tablet_space.px_to_uv(start_px), tablet_space.px_to_uv(end_px))
+        traj = gesture.plan_touch(tablet_space.px_to_uv(start_px), tablet_space.px_to_uv(end_px),
+                                  scene=self.room, current=self._joints, model=self.model)
         self._start(traj, "touch")
         self._drag_px = (tuple(start_px), tuple(end_px))
         return self._describe(traj, "touch", start_px, end_px, cancelled=False)
@@ -85,21 +89,18 @@ class MotionPlayer:
                                    self.model)
             self._joints.update(head_pan=pan, head_tilt=tilt)
 
-    def gesture(self, event: str) -> None:
+    def behave(self, event: str) -> Reaction:
+        """Darwin's behaviour for a session event (robot.behaviour.EVENTS): the gesture starts now
+        unless his arm is busy with a touch; the speech and emotion are returned."""
+        b = self.behaviours.react(event, self._joints)
         if self._traj is None:
-            self._gesture = behaviour.gesture_for(event)
-            self._gesture_t = 0.0
+            self._gesture, self._gesture_t = b.motion, 0.0
+        return Reaction(event, b.emotion, b.speech, b.gesture)
 
-    def line_for(self, event: str) -> str:
-        return behaviour.speech_for(event)
-
-    def react(self, who: str, result) -> Reaction | None:
-        """Darwin's reaction to a resolved shot: emotion, speech line and gesture (played now)."""
-        event = behaviour.event_for_shot(who, won=result.won, lost=result.lost,
-                                         pigs_killed=result.pigs_killed, score_gained=result.score_gained)
-        r = behaviour.react(event)
-        self.gesture(event)
-        return Reaction(event, r.emotion, r.speech, r.gesture)
+    def react(self, who: str, result) -> Reaction:
+        """Darwin's reaction to a resolved shot (`who`: teacher or robot)."""
+        return self.behave(event_for_shot(who, won=result.won, lost=result.lost,
+                                          pigs_killed=result.pigs_killed, score_gained=result.score_gained))
 
     def reaction_seconds(self) -> float:
         return REACTION_SECONDS
@@ -138,14 +139,15 @@ class MotionPlayer:
         self._motion_id += 1
 
     def _describe(self, traj, kind, start_px, end_px, cancelled: bool) -> dict:
-        names = list(self._joints)
         if traj is None:
-            times, positions = [], []
+            names, times, positions = [], [], []
         else:
-            times = [float(t) for t in np.linspace(0.0, traj.duration, 31)]
-            positions = [[float(traj.sample(t).get(n, self._joints[n])) for n in names] for t in times]
+            names = list(traj.joint_names())
+            times = [float(t) for t in traj.times]
+            positions = np.hstack([traj.arm_q, traj.head_q]).tolist()
         return {"motion_id": self._motion_id, "kind": kind, "arm": "right",
                 "start_px": list(start_px or []), "end_px": list(end_px or []), "joint_names": names,
                 "times": times, "positions": positions,
                 "touch_down_t": float(traj.t_touch_down) if kind == "touch" else None,
-                "lift_t": float(traj.t_lift) if kind == "touch" else None, "cancelled": cancelled}
+                "lift_t": float(traj.t_lift) if kind == "touch" else None,
+                "reach_error_m": float(traj.worst_error_m) if traj is not None else None, "cancelled": cancelled}

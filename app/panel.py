@@ -34,7 +34,7 @@ class Panel:
         self._plot_key = None
         self._plot_lock = threading.Lock()
         gui = server.gui
-        gui.configure_theme(control_width="large", dark_mode=False)
+        gui.configure_theme(control_width="medium", dark_mode=False)
         self.status = gui.add_markdown("")
         tabs = gui.add_tab_group()
         with tabs.add_tab("Play"):
@@ -50,9 +50,9 @@ class Panel:
     # ---- tabs ---------------------------------------------------------------------------------
     def _play_tab(self, gui, on_tablet_view) -> None:
         s = self.session
-        self.mode = gui.add_dropdown("Mode", tuple(MODE_LABELS[m] for m in MODES), MODE_LABELS[s.mode])
+        self.mode = gui.add_dropdown("Mode", tuple(MODE_LABELS[m] for m in MODES), initial_value=MODE_LABELS[s.mode])
         self.mode.on_update(lambda e: s.set_mode(MODES[list(MODE_LABELS.values()).index(self.mode.value)]))
-        self.level = gui.add_dropdown("Level", self._level_names(), self._level_names()[s.level_index])
+        self.level = gui.add_dropdown("Level", self._level_names(), initial_value=self._level_names()[s.level_index])
         self.level.on_update(lambda e: self._choose_level())
         gui.add_button("Restart level").on_click(lambda e: s.restart_level())
         gui.add_button("Next level").on_click(lambda e: s.next_level())
@@ -72,12 +72,12 @@ class Panel:
         from learner.spec import REUSE_METHODS, STRATEGIES
 
         s = self.session
-        self.strategy = gui.add_dropdown("Strategy", STRATEGIES, s.learner.strategy,
+        self.strategy = gui.add_dropdown("Strategy", STRATEGIES, initial_value=s.learner.strategy,
                                          hint="adaptive = Robot A, knn = Robot B, random = Robot C")
         self.strategy.on_update(lambda e: s.set_learner(strategy=self.strategy.value))
         self.k = gui.add_number("k", s.learner.k, min=1, max=20, step=1)
         self.k.on_update(lambda e: s.set_learner(k=int(self.k.value)))
-        self.reuse = gui.add_dropdown("Reuse", REUSE_METHODS, s.learner.spec.reuse)
+        self.reuse = gui.add_dropdown("Reuse", REUSE_METHODS, initial_value=s.learner.spec.reuse)
         self.reuse.on_update(lambda e: self._set_reuse(self.reuse.value))
         self.weights_plot = gui.add_image(_blank(), label="Learned weights (Fig. 7)", format="png")
         self.retrieval_plot = gui.add_image(_blank(), label="Last retrieval (Fig. 8)", format="png")

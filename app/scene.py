@@ -343,14 +343,15 @@ class Scene:
 
     # ---- cameras ------------------------------------------------------------------------------
     def teacher_camera(self) -> tuple[np.ndarray, np.ndarray]:
-        """The default view: over the teacher's shoulder, across the tablet to Darwin."""
-        face = np.asarray(self.room.teacher_face, dtype=float)
-        target = 0.6 * self.pose.center + 0.4 * np.asarray(self.room.robot_position)
-        away = face - target
-        away[2] = 0.0
-        away /= max(np.linalg.norm(away), 1e-9)
-        side = np.cross([0.0, 0.0, 1.0], away)
-        return face + 0.25 * away + 0.22 * side + np.array([0.0, 0.0, 0.18]), target
+        """The default view: from the teacher's side, in front of the screen (so the game reads the right
+        way up) and off to the side, so Darwin is seen reaching for it."""
+        p = self.pose
+        head = self.room.torso_to_world((0.0, 0.0, 0.12))
+        side = np.asarray(self.room.teacher_face, dtype=float) - np.asarray(self.room.robot_position)
+        side = self.room.robot_rotation @ np.array([0.0, 1.0, 0.0]) * np.sign(
+            side @ (self.room.robot_rotation @ np.array([0.0, 1.0, 0.0])) or 1.0)
+        position = p.center + 0.30 * p.normal + 0.24 * side + np.array([0.0, 0.0, 0.07])
+        return position, 0.75 * p.center + 0.25 * head
 
     def tablet_camera(self, fov: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Square onto the screen, far enough that the screen fills the view: position, look-at, up."""

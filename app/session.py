@@ -353,9 +353,11 @@ class Session:
 
     def _ask_for_help(self, why: str) -> None:
         self.event("help", why=why)
-        line = self.body.line_for("ask_help")
-        self.say(line, event="ask_help", emotion="unsure")
-        self.body.gesture("ask_help")
+        self._behave("ask_help")
+
+    def _behave(self, event: str) -> None:
+        r = self.body.behave(event)
+        self.say(r.speech, event=r.event, emotion=r.emotion, gesture=r.gesture)
 
     def interrupt(self) -> None:
         """The teacher reached for the tablet during Darwin's turn: stop at once, retreat, wait."""
@@ -375,7 +377,7 @@ class Session:
         else:
             self.phase = "teacher"
         if say:
-            self.say(self.body.line_for("interrupted"), event="interrupted", emotion="attentive")
+            self._behave("interrupted")
 
     # ---- the 30 Hz loop -----------------------------------------------------------------------
     def tick(self, dt: float) -> None:
@@ -494,9 +496,8 @@ class Session:
 
     def _react(self, result, kind: str) -> None:
         who = "robot" if kind == "trial" else "teacher"
-        reaction = self.body.react(who, result)
-        if reaction is not None:
-            self.say(reaction.speech, event=reaction.event, emotion=reaction.emotion, gesture=reaction.gesture)
+        r = self.body.react(who, result)
+        self.say(r.speech, event=r.event, emotion=r.emotion, gesture=r.gesture)
 
     def _next_turn(self, last: str) -> None:
         darwin_next = {
