@@ -49,3 +49,12 @@ def test_reduced_power_and_out_of_reach():
         ballistics.solutions_through(level, (float("nan"), 0.0))
     with pytest.raises(TypeError):
         ballistics.solutions_through("level.xml", (0.0, 0.0))
+
+
+def test_full_power_45_degree_range_is_the_published_21_2_units():
+    # sciencebirds notes: at 10 units/s and g = 9.81 x 0.48 the flat-ground range is 21.2 units
+    level = parse_level(EMPTY, "empty.xml")
+    x0, y0 = ballistics.position_at(level.slingshot.anchor, 45.0, 1.0, 0.0)
+    sols = ballistics.solutions_through(level, (x0 + 21.2, y0))
+    assert len(sols) == 2 and all(abs(a - 45.0) < 5.0 for a, _ in sols)   # both arcs near 45
+    assert ballistics.solutions_through(level, (x0 + 21.4, y0)) == []

@@ -40,7 +40,8 @@ GROUND_TOLERANCE = 0.02
 
 
 class LevelError(Exception):
-    """A level file that cannot be played; str(e) is `FILE:LINE[:COL]: message`."""
+    """A level file that cannot be played; str(e) is `FILE:LINE[:COL]: message` (just `FILE: message`
+    when the whole file is at fault: unreadable or over the size limit)."""
 
     def __init__(self, source: str, line: int | None, message: str, col: int | None = None):
         self.source, self.line, self.col, self.message = source, line, col, message
