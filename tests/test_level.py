@@ -89,10 +89,10 @@ def test_utf16_le_and_be_without_declared_truth():
 
 
 def test_unknown_elements_warn_and_are_ignored():
-    data = GOOD.replace(b"<GameObjects>", b"<Novelty forceMagnitude='3'/><Gadget/><GameObjects>")
+    data = GOOD.replace(b"<GameObjects>", b"<Novelty forceMagnitude='3'/><GameObjects><Gadget/>")
     level = parse_level(data, "x.xml")
     assert any("<Gadget>" in w for w in level.warnings) and any("<Novelty>" in w for w in level.warnings)
-    assert len(level.blocks) == 1
+    assert len(level.blocks) == 1 and level.repairs == [r for r in level.repairs if "encoding" in r]
 
 
 def test_decimal_comma_is_read_as_a_point():

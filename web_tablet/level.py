@@ -333,7 +333,8 @@ class _Reader:
         expected = {"Bird": "Birds", "Block": "GameObjects", "Pig": "GameObjects", "TNT": "GameObjects",
                     "Platform": "GameObjects"}.get(el.tag, "Level")
         parent = el.getparent()
-        if parent is not None and parent.tag != expected and el.tag not in IGNORED_TAGS:
+        known = el.tag in LEAF_TAGS or el.tag in ("Birds", "GameObjects", "BirdsAmount")
+        if known and parent is not None and parent.tag != expected:
             self.repairs.append(f"line {el.sourceline}: <{el.tag}> found inside <{parent.tag}> "
                                 f"(a tag closed late); read as if inside <{expected}>")
 
