@@ -161,3 +161,27 @@ def test_bad_touch_and_shot_result_packets_name_the_place():
         packets.parse_shot_result_packet(result.replace('won="false"', 'won="maybe"'))
     with pytest.raises(PacketError, match="shotResult@simSeconds is missing"):
         packets.parse_shot_result_packet(result.replace(' simSeconds=', ' sims='))
+
+
+def test_random_drags_always_give_a_parseable_touch_packet():
+    import random
+    rng = random.Random(7)
+    tab = Tablet(load_level(bundled_level_paths()[2]))
+    bx, by = tab.screen.bird_px()
+    reasons = set()
+    for _ in range(60):
+        near = rng.random() < 0.7
+        start = (bx + rng.uniform(-80, 80), by + rng.uniform(-80, 80)) if near else \
+            (rng.uniform(0, 1024), rng.uniform(0, 768))
+        end = (rng.uniform(-100, 1100), rng.uniform(-100, 900))
+        res, result = tab.touch(start, end, 0.0, rng.uniform(0.05, 2.0), rng.choice(["teacher", "robot"]),
+                                run=True)
+        t = packets.parse_touch_packet(res.packet)
+        assert t.accepted == res.accepted and t.seq == res.seq
+        if res.accepted:
+            assert packets.parse_shot_result_packet(result).touch_seq == t.seq
+        else:
+            reasons.add(t.reason)
+        if tab.game.phase in ("won", "lost"):
+            tab.restart()
+    assert {"not-near-bird", "backward"} <= reasons
