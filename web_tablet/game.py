@@ -16,8 +16,8 @@ Where the three Science Birds code lines differ, this game chooses (tables in `w
 - Gravity: one space gravity of 9.81 x 0.48 for every body. 0.48 is the bird's launch gravity scale in
   all versions and SB-PhyQ's block scale (SB-orig blocks use 0.5); a single gravity keeps the flight
   exactly ballistic (`web_tablet.ballistics` reproduces it to the step) and needs no per-body Python
-  callback. No linear drag (SB-PhyQ). Instead of SB-PhyQ's angular drag (a per-body Python callback
-  in Chipmunk), round bodies (circles, pigs, birds), which would otherwise roll forever, get a rolling
+  callback. No linear drag (SB-PhyQ). Instead of SB-PhyQ's angular drag (in Chipmunk it would take a
+  per-body Python callback every step), round bodies (circles, pigs, birds), which would otherwise roll forever, get a rolling
   resistance: a zero-rate motor to the ground whose torque is capped at 0.15 m g r, solved in C. A pig
   stops on a gently sloped platform as Unity's polygon pigs do; a Circle still rolls down a ramp.
 - Contacts: Box2D mixes friction as sqrt(f1 f2) and restitution as max(r1, r2); Chipmunk multiplies.
