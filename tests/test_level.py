@@ -95,6 +95,12 @@ def test_unknown_elements_warn_and_are_ignored():
     assert len(level.blocks) == 1 and level.repairs == [r for r in level.repairs if "encoding" in r]
 
 
+def test_bird_without_a_type_is_red():
+    level = parse_level(GOOD.replace(b'<Bird type="BirdBlue" />', b"<Bird/>"), "x.xml")
+    assert level.birds == ["BirdRed", "BirdRed"]
+    assert any("line 6: <Bird> without a type" in r for r in level.repairs)
+
+
 def test_decimal_comma_is_read_as_a_point():
     level = parse_level(GOOD.replace(b'x="2"', b'x="2,25"'), "x.xml")
     assert level.pigs[0].x == 2.25

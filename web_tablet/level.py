@@ -37,6 +37,7 @@ LEGACY_SLINGSHOT = (-8.0, -2.5)
 DEFAULT_CAMERA = (0.0, -1.0, 15.0, 17.5)      # SB-orig hand-made levels
 DEFAULT_SLINGSHOT = (-5.0, -2.5)
 GROUND_TOLERANCE = 0.02
+DEFAULT_BIRD = "BirdRed"
 
 
 class LevelError(Exception):
@@ -357,6 +358,9 @@ class _Reader:
 
     def on_Bird(self, el) -> None:
         t = (el.get("type") or "").strip()
+        if not t:
+            t = DEFAULT_BIRD
+            self.repairs.append(f"line {el.sourceline}: <Bird> without a type: {t}, the default")
         if t not in catalog.BIRD_TYPES:
             raise self.error(el, f"<Bird> type {t!r} is unknown; known: {', '.join(catalog.BIRD_TYPES)}")
         if len(self.birds) >= MAX_BIRDS:
@@ -419,7 +423,7 @@ def _read_level(root, source: str, repairs: list[str]) -> Level:
         raise LevelError(source, root.sourceline, f"<Level> width={root.get('width')!r} is not a whole number")
     legacy = r.birds_amount is not None and not r.birds
     if legacy:
-        r.birds = ["BirdRed"] * r.birds_amount
+        r.birds = [DEFAULT_BIRD] * r.birds_amount
         repairs.append(f"legacy <BirdsAmount>{r.birds_amount}</BirdsAmount>: {r.birds_amount} red birds")
     if not r.birds:
         raise LevelError(source, root.sourceline, "the level has no birds (no <Bird> or <BirdsAmount>)")
