@@ -47,6 +47,13 @@ def test_snapshot_restore_is_exact_and_the_future_depends_on_the_shot():
     assert (other, poses(g)) != (first, after_first)
 
 
+def test_snapshot_of_another_level_is_refused():
+    a, b = Game(bundled("01-direct")), Game(bundled("02-tower"))
+    with pytest.raises(ValueError, match="snapshot is of level"):
+        b.restore(a.snapshot())
+    assert b.phase == "aiming" and b.things("pig")
+
+
 def test_ballistic_shot_at_the_pig_kills_it_and_wins():
     g = Game(bundled("01-direct"))
     pig = g.things("pig")[0].body.position

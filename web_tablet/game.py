@@ -590,12 +590,14 @@ class Game:
         """The exact game state. The live game is replaced by its own copy, so continuing from here and
         restoring later give the same future."""
         sleeping = [tid for tid, t in self._w.things.items() if t.body is not None and t.body.is_sleeping]
-        snap = pickle.dumps((self._w, sleeping), protocol=pickle.HIGHEST_PROTOCOL)
+        snap = pickle.dumps((self.level.path, self._w, sleeping), protocol=pickle.HIGHEST_PROTOCOL)
         self.restore(snap)
         return snap
 
     def restore(self, snap: bytes) -> None:
-        w, sleeping = pickle.loads(snap)
+        path, w, sleeping = pickle.loads(snap)
+        if path != self.level.path:
+            raise ValueError(f"snapshot is of level {path!r}, this game plays {self.level.path!r}")
         for tid in sleeping:
             b = w.things[tid].body
             if not b.is_sleeping:
