@@ -45,6 +45,7 @@ live game continues from the same pickled state a restore returns to.
 from __future__ import annotations
 
 import math
+import numbers
 import pickle
 import random
 from dataclasses import dataclass, field
@@ -493,9 +494,9 @@ class _World:
 
 def check_launch(angle_deg: float, power: float) -> None:
     """Refuse angles outside (-90, 90] and powers outside [0, 1], naming the value."""
-    if not isinstance(angle_deg, (int, float)) or not math.isfinite(angle_deg) or not -90.0 < angle_deg <= 90.0:
+    if not isinstance(angle_deg, numbers.Real) or not math.isfinite(angle_deg) or not -90.0 < angle_deg <= 90.0:
         raise LaunchError(f"angle {angle_deg!r} is outside (-90, 90] degrees")
-    if not isinstance(power, (int, float)) or not math.isfinite(power) or not 0.0 <= power <= 1.0:
+    if not isinstance(power, numbers.Real) or not math.isfinite(power) or not 0.0 <= power <= 1.0:
         raise LaunchError(f"power {power!r} is outside [0, 1]")
 
 

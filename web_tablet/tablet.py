@@ -5,6 +5,7 @@ the simulated teachers drive this, never the game directly, so every shot leaves
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from web_tablet import packets
@@ -68,10 +69,11 @@ class Tablet:
     def touch(self, start_px, end_px, t_start: float = 0.0, t_end: float = 0.5, source: str = "teacher",
               tap_at: float | None = None, run: bool = False) -> tuple[TouchResult, str | None]:
         """A finished drag. Accepted drags fire the bird: with `run` the shot is simulated to rest at once
-        (headless) and its shot-result packet is returned too; otherwise `step()` plays it in time."""
+        (headless; `tap_at` seconds after launch the bird's power is used) and its shot-result packet is
+        returned too; otherwise `step()` plays it in time and `tap()` uses the power."""
         for name, v in (("start x", start_px[0]), ("start y", start_px[1]), ("end x", end_px[0]),
                         ("end y", end_px[1]), ("t_start", t_start), ("t_end", t_end)):
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
+            if not isinstance(v, numbers.Real) or not math.isfinite(v):
                 raise ValueError(f"touch {name} {v!r} is not a finite number")
         if source not in packets.SOURCES:
             raise ValueError(f"touch source {source!r} is not one of {', '.join(packets.SOURCES)}")
