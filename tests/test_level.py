@@ -33,7 +33,8 @@ def _sources_table(shared_dir):
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 14 and cells[0].startswith("`") and "solution" not in cells[0]:
             birds = cells[9].replace("BirdsAmount=", "")
-            rows[cells[0].strip("`")] = tuple(int(v) for v in (birds, *cells[10:14]))
+            schema = "legacy" if "legacy" in cells[6] else "fork" if "ANU-fork" in cells[6] else "classic"
+            rows[cells[0].strip("`")] = (*(int(v) for v in (birds, *cells[10:14])), schema)
     return rows
 
 
@@ -44,7 +45,9 @@ def test_every_shared_level_loads_with_the_counts_sources_md_records(shared_dir,
     for path in sciencebirds_levels:
         level = load_level(path)
         got = (len(level.birds), len(level.pigs), len(level.blocks), len(level.tnts), len(level.platforms))
-        assert got == table[path.relative_to(root).as_posix()], path
+        row = table[path.relative_to(root).as_posix()]
+        assert got == row[:5], path
+        assert level.schema == row[5], path
 
 
 def test_unclosed_camera_and_slingshot_give_the_intended_level(shared_dir):

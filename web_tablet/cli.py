@@ -42,7 +42,7 @@ def level_summary(level: Level) -> dict:
     for p in level.pigs:
         pigs[p.type] = pigs.get(p.type, 0) + 1
     return {
-        "name": level.name, "path": level.path, "width": level.width,
+        "name": level.name, "path": level.path, "schema": level.schema, "width": level.width,
         "world_width": level.width * 17.5,
         "camera": {"x": level.camera.x, "y": level.camera.y, "min_width": level.camera.min_width,
                    "max_width": level.camera.max_width},
@@ -64,7 +64,7 @@ def cmd_level_info(args) -> int:
     if args.json:
         print(json.dumps(s, indent=2))
         return 0
-    print(f"level      {s['name']}  ({s['path']})")
+    print(f"level      {s['name']}  ({s['path']}; {s['schema']} schema)")
     print(f"width      {s['width']} tile(s) = {s['world_width']:g} units")
     print(f"camera     x={level.camera.x:g} y={level.camera.y:g} width {level.camera.min_width:g}..{level.camera.max_width:g}")
     print(f"birds      {len(level.birds)}: {', '.join(level.birds)}")

@@ -107,6 +107,7 @@ class Level:
     warnings: list[str] = field(default_factory=list)
     high_score: int = 0
     scenario_id: str | None = None
+    schema: str = "classic"   # classic (SB-orig), fork (SB-ANU / SB-PhyQ: <Score>), legacy (<BirdsAmount>)
 
     @property
     def half_width(self) -> float:
@@ -294,6 +295,7 @@ class _Reader:
         self.objects: dict[str, list[LevelObject]] = {"block": [], "pig": [], "tnt": [], "platform": []}
         self.high_score = 0
         self.scenario_id: str | None = None
+        self.fork_elements = False
 
     def error(self, el, message: str) -> LevelError:
         return LevelError(self.source, el.sourceline, message)
@@ -374,9 +376,11 @@ class _Reader:
         self.birds_amount = int(raw)
 
     def on_Score(self, el) -> None:
+        self.fork_elements = True
         self.high_score = int(self.num(el, "highScore", 0.0, 0, 1e12))
 
     def on_ScenarioID(self, el) -> None:
+        self.fork_elements = True
         self.scenario_id = (el.get("scenarioID") or el.text or "").strip() or None
 
     def add(self, el, kind: str, type_: str, material: str = "", scale_x=1.0, scale_y=1.0) -> None:
@@ -446,7 +450,8 @@ def _read_level(root, source: str, repairs: list[str]) -> Level:
     return Level(name=name, path=source, width=width, camera=r.camera, birds=r.birds, slingshot=r.slingshot,
                  blocks=r.objects["block"], pigs=r.objects["pig"], tnts=r.objects["tnt"],
                  platforms=r.objects["platform"], repairs=repairs, warnings=r.warnings,
-                 high_score=r.high_score, scenario_id=r.scenario_id)
+                 high_score=r.high_score, scenario_id=r.scenario_id,
+                 schema="legacy" if legacy else "fork" if r.fork_elements else "classic")
 
 
 def _width_for(objects: list[LevelObject], sling: Slingshot, width: int) -> int:
