@@ -70,7 +70,7 @@ CHECK_EVERY = 5              # steps between settle / out-of-world checks
 ROLLING_RESISTANCE = 0.15    # round bodies: a braking torque up to this x m g r (holds on slopes < 8.6 deg)
 MIN_IMPACT_SPEED = 0.2       # hits slower than this cannot damage anything
 TRAJECTORY_MAX_POINTS = 2000
-OUT_OF_WORLD_BELOW = catalog.GROUND_Y - 10.0
+EDGE = 7                     # collision type of the sensors beyond the world's left and right edges
 PHASES = ("aiming", "flying", "won", "lost")
 QUEUE_SPACING = 0.5          # units between waiting birds
 BIRD_FILTER = pymunk.ShapeFilter(group=1)
@@ -177,7 +177,9 @@ class _World:
         for o in [*level.blocks, *level.pigs, *level.tnts]:
             self._add_object(f"{o.kind}{counters[o.kind]}", o)
             counters[o.kind] += 1
+        self.near_edge: dict[str, Thing] = {}      # things touching an edge sensor (candidates to leave)
         self.space.on_collision(None, None, begin=self._on_begin)
+        self.space.on_collision(EDGE, None, begin=self._on_edge, separate=self._off_edge)
 
     # --- building ------------------------------------------------------------------------------
 
@@ -194,6 +196,13 @@ class _World:
         ground.friction = math.sqrt(catalog.GROUND_FRICTION)
         ground.elasticity = 1.0
         space.add(ground)
+        for side in (-1.0, 1.0):   # the out-of-world test runs only on what touches these
+            x0, x1 = side * level.half_width, side * (level.half_width + 1000.0)
+            edge = pymunk.Poly(space.static_body, [(x0, catalog.GROUND_Y - 100.0), (x1, catalog.GROUND_Y - 100.0),
+                                                    (x1, 1000.0), (x0, 1000.0)])
+            edge.sensor = True
+            edge.collision_type = EDGE
+            space.add(edge)
         return space
 
     def _add_platform(self, i: int, o: LevelObject) -> None:
@@ -269,8 +278,22 @@ class _World:
 
     # --- contacts and damage -------------------------------------------------------------------
 
+    def _on_edge(self, arbiter, space, data) -> None:
+        for shape in arbiter.shapes:
+            t = getattr(shape, "thing", None)
+            if t is not None:
+                self.near_edge[t.id] = t
+
+    def _off_edge(self, arbiter, space, data) -> None:
+        for shape in arbiter.shapes:
+            t = getattr(shape, "thing", None)
+            if t is not None:
+                self.near_edge.pop(t.id, None)
+
     def _on_begin(self, arbiter, space, data) -> None:
         sa, sb = arbiter.shapes
+        if sa.sensor or sb.sensor:
+            return
         ta, tb = getattr(sa, "thing", None), getattr(sb, "thing", None)
         va, vb = sa.body.velocity, sb.body.velocity
         rel = va - vb
@@ -398,11 +421,10 @@ class _World:
                 t.rest_steps = 0
 
     def _remove_out_of_world(self) -> None:
-        for t in self.things.values():
-            if t.alive and not t.body.is_sleeping:
-                x, y = t.body.position
-                if abs(x) > self.half_width or y < OUT_OF_WORLD_BELOW:
-                    self._kill(t, scores=t.kind not in ("bird", "egg"))
+        """Destroy what has its centre beyond the world's edge (of the things touching an edge sensor)."""
+        for t in list(self.near_edge.values()):
+            if t.alive and abs(t.body.position.x) > self.half_width:
+                self._kill(t, scores=t.kind not in ("bird", "egg"))
         self._flush()
 
     def settled(self) -> bool:
