@@ -1,7 +1,6 @@
 """`teachpad level ...` and `teachpad shoot ...`."""
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
