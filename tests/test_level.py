@@ -118,16 +118,25 @@ def test_sunken_object_is_lifted_onto_the_ground():
     assert any("below the ground" in r for r in level.repairs)
 
 
-def test_to_xml_round_trips(sciencebirds_levels):
-    for path in sciencebirds_levels + bundled_level_paths():
-        level = load_level(path)
-        again = parse_level(level.to_xml().encode(), "again.xml")
-        assert again.repairs == [], path
-        assert [w for w in again.warnings if "no pigs" not in w] == [], path
-        for field in ("width", "birds", "camera", "slingshot"):
-            assert getattr(again, field) == getattr(level, field), (path, field)
-        strip = lambda objs: [(o.kind, o.type, o.material, o.x, o.y, o.rotation, o.scale_x, o.scale_y) for o in objs]
-        assert strip(again.objects()) == strip(level.objects()), path
+def _assert_round_trip(path) -> None:
+    level = load_level(path)
+    again = parse_level(level.to_xml().encode(), "again.xml")
+    assert again.repairs == [], path
+    assert [w for w in again.warnings if "no pigs" not in w] == [], path
+    for field in ("width", "birds", "camera", "slingshot"):
+        assert getattr(again, field) == getattr(level, field), (path, field)
+    strip = lambda objs: [(o.kind, o.type, o.material, o.x, o.y, o.rotation, o.scale_x, o.scale_y) for o in objs]
+    assert strip(again.objects()) == strip(level.objects()), path
+
+
+def test_to_xml_round_trips_the_bundled_levels():
+    for path in bundled_level_paths():
+        _assert_round_trip(path)
+
+
+def test_to_xml_round_trips_the_real_levels(sciencebirds_levels):
+    for path in sciencebirds_levels:
+        _assert_round_trip(path)
 
 
 def test_to_xml_is_the_layout_science_birds_loads():
