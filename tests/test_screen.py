@@ -37,7 +37,7 @@ def test_mapping_orientation_y_down_and_scale(level):
 
 def test_whole_level_and_a_full_pull_are_on_screen(level):
     s = Screen.from_level(level)
-    assert level.camera.min_width <= s.world_width + 1e-9
+    assert level.camera.min_width <= s.world_width <= level.camera.max_width   # the camera's zoom range
     for o in level.objects():
         hx, hy = o.extent()
         for cx, cy in ((o.x - hx, o.y - hy), (o.x + hx, o.y + hy)):
