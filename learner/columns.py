@@ -127,38 +127,42 @@ class VectorColumn(Column):
 
 
 class PointSetColumn(Column):
-    """Variable-length point sets, NaN-padded to the largest set seen so far."""
+    """Variable-length point sets, NaN-padded to the largest set seen so far: float64 points for the
+    values, and float32 coordinate planes (dim, P, rows) for the metric."""
 
     def __init__(self, feature):
         super().__init__(feature)
         self.dim = len(feature.coords)
         self._p = np.full((16, 0, self.dim), np.nan)
+        self._planes = np.full((self.dim, 0, 16), np.nan, np.float32)
         self._counts = np.zeros(16, np.int64)
 
     def append(self, value) -> None:
         points = np.asarray(value, float).reshape(-1, self.dim)
-        p = _grow(self._p, self.n + 1, np.nan)
-        if len(points) > p.shape[1]:
-            wider = np.full((p.shape[0], len(points), self.dim), np.nan)
-            wider[:, :p.shape[1]] = p
-            p = wider
+        rows, width = max(self.n + 1, len(self._p)), max(len(points), self._p.shape[1])
+        p, planes = self._p, self._planes
+        if rows > len(p) or width > p.shape[1]:
+            rows = max(rows, 2 * len(p)) if rows > len(p) else rows
+            p = np.full((rows, width, self.dim), np.nan)
+            p[:self.n, :self._p.shape[1]] = self._p[:self.n]
+            planes = np.full((self.dim, width, rows), np.nan, np.float32)
+            planes[:, :self._planes.shape[1], :self.n] = self._planes[:, :, :self.n]
+        p[self.n] = np.nan
         p[self.n, :len(points)] = points
-        p[self.n, len(points):] = np.nan
+        planes[:, :, self.n] = np.nan
+        planes[:, :len(points), self.n] = points.T
         self._counts = _grow(self._counts, self.n + 1)
         self._counts[self.n] = len(points)
-        self._p = p
+        self._p, self._planes = p, planes
         self.n += 1
 
     def data(self, rows):
         counts = self._counts[rows]
-        points = self._p[rows]
         if np.ndim(counts) == 0:
-            counts, points = counts[None], points[None]
+            rows = [rows]
+            counts = self._counts[rows]
         width = int(counts.max()) if len(counts) else 0
-        return PointSets(points[:, :width], counts)
-
-    def auto_values(self):
-        return self.data(slice(0, self.n))
+        return PointSets(self._planes[:, :width, rows], counts)
 
     def value(self, row: int):
         return [tuple(map(float, p)) for p in self._p[row, :self._counts[row]]]

@@ -7,7 +7,7 @@ are depends on the feature's type:
 - int, float, bool: float arrays of shape (n,) (bool as 0/1);
 - string: object arrays of `str` (the library calls the metric on distinct value pairs only);
 - vector: arrays of shape (n, length) (float, or object for strings);
-- pointset: `PointSets` (NaN-padded points and counts).
+- pointset: `PointSets` (float32 coordinate planes, NaN-padded, and counts).
 
 `register_metric(name, fn, types=..., params=...)` adds one; `params` maps each parameter name to its
 default (`REQUIRED` for none). An `auto` function may fill unset parameters from the library's values
@@ -29,9 +29,21 @@ ALL_TYPES = frozenset(NUMBER_TYPES | {"string", "pointset"} | VECTOR_NUMBER_TYPE
 
 @dataclass(frozen=True)
 class PointSets:
-    """Variable-length point sets of a column: `points` (n, P, dim) padded with NaN, `counts` (n,)."""
-    points: np.ndarray
+    """Variable-length point sets of a column: `planes` (dim, P, n) float32 coordinates, each
+    (coordinate, slot) contiguous over the rows, NaN in the slots beyond a set's count; `counts` (n,)."""
+    planes: np.ndarray
     counts: np.ndarray
+
+    @classmethod
+    def from_points(cls, points, counts) -> "PointSets":
+        """From points (n, P, dim), NaN-padded."""
+        return cls(np.ascontiguousarray(np.transpose(np.asarray(points), (2, 1, 0)), dtype=np.float32),
+                   np.asarray(counts))
+
+    @property
+    def points(self) -> np.ndarray:
+        """(n, P, dim) view of the same coordinates."""
+        return np.transpose(self.planes, (2, 1, 0))
 
     def __len__(self) -> int:
         return len(self.counts)
@@ -54,9 +66,11 @@ class Metric:
         return merged
 
     def __call__(self, a, b, **params) -> np.ndarray:
-        d = np.asarray(self.fn(a, b, **params), dtype=np.float64)
+        d = np.array(self.fn(a, b, **params), dtype=np.float64)  # a copy: clipped in place below
         # a user metric that strays outside [0, 1] or returns NaN is held to the contract here
-        return np.clip(np.nan_to_num(d, nan=1.0), 0.0, 1.0)
+        # (fmin/fmax ignore NaN, so NaN becomes 1)
+        np.fmin(d, 1.0, out=d)
+        return np.fmax(d, 0.0, out=d)
 
 
 _REGISTRY: dict[str, Metric] = {}
@@ -184,50 +198,46 @@ def vector_spread(values, params: dict) -> dict:
 
 # ---------------------------------------------------------------- point sets
 
-_BLOCK = 16384  # rows per block, so the (rows, P, Q) temporaries stay a few MB
-
-
 def pointset_distance(a: PointSets, b: PointSets, scale=1.0):
     """Symmetric chamfer distance with a cutoff: each point's distance to the nearest point of the other
     set, capped at `scale`, averaged over each set, the two averages averaged, over `scale`. Handles
     different counts; an empty set is 0 from an empty set and 1 from any other."""
-    n = max(len(a), len(b))
-    out = np.empty(n)
-    for start in range(0, n, _BLOCK):
-        rows = slice(start, min(n, start + _BLOCK))
-        out[rows] = _pointset_block(_rows(a, rows, n), _rows(b, rows, n), float(scale))
-    return out
+    return _pointset_rows(a, b, float(scale))
 
 
-def _rows(p: PointSets, rows: slice, n: int) -> PointSets:
-    return p if len(p) == 1 and n != 1 else PointSets(p.points[rows], p.counts[rows])
-
-
-def _pointset_block(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
-    na, nb = a.counts, b.counts
+def _pointset_rows(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
+    """Loops over the (few) point slots of both sides, each step a float32 vector
+    operation over every row; padded slots are NaN and drop out through fmin, which ignores NaN."""
+    na, nb = np.asarray(a.counts), np.asarray(b.counts)
     n = max(len(na), len(nb))
-    if a.points.shape[1] == 0 or b.points.shape[1] == 0:
-        return np.where((np.broadcast_to(na, n) == 0) & (np.broadcast_to(nb, n) == 0), 0.0, 1.0)
-    pa = a.points.astype(np.float32, copy=False)
-    pb = b.points.astype(np.float32, copy=False)
-    sq = np.zeros((n, pa.shape[1], pb.shape[1]), np.float32)
-    for axis in range(pa.shape[2]):
-        diff = pa[:, :, None, axis] - pb[:, None, :, axis]
-        sq += diff * diff
-    dist = np.sqrt(sq)
-    np.nan_to_num(dist, copy=False, nan=np.inf)
-    np.minimum(dist, scale, out=dist)
-    near_a = dist.min(axis=2)  # (n, Pa): each point of a to b
-    near_b = dist.min(axis=1)  # (n, Pb)
-    mask_a = np.arange(pa.shape[1]) < np.asarray(na)[:, None]
-    mask_b = np.arange(pb.shape[1]) < np.asarray(nb)[:, None]
-    na_b, nb_b = np.broadcast_to(na, n), np.broadcast_to(nb, n)
+    na, nb = np.broadcast_to(na, n), np.broadcast_to(nb, n)
+    A, B = a.planes, b.planes
+    width_a, width_b = int(na.max(initial=0)), int(nb.max(initial=0))
+    near_b = np.full((width_b, n), np.inf, np.float32)  # each b point's distance to the nearest a point
+    sum_a = np.zeros(n, np.float32)
+    sq, t = np.empty(n, np.float32), np.empty(n, np.float32)
+    for i in range(width_a if width_b else 0):
+        nearest = np.full(n, np.inf, np.float32)  # a point i's distance to the nearest b point
+        for j in range(width_b):
+            np.subtract(B[0, j], A[0, i], out=sq)
+            np.multiply(sq, sq, out=sq)
+            for axis in range(1, A.shape[0]):
+                np.subtract(B[axis, j], A[axis, i], out=t)
+                np.multiply(t, t, out=t)
+                np.add(sq, t, out=sq)
+            np.sqrt(sq, out=sq)
+            np.fmin(nearest, sq, out=nearest)
+            np.fmin(near_b[j], sq, out=near_b[j])
+        np.minimum(nearest, scale, out=nearest)
+        sum_a += np.where(i < na, nearest, 0.0)
+    np.minimum(near_b, scale, out=near_b)
+    sum_b = np.zeros(n, np.float32)
+    for j in range(width_b):
+        sum_b += np.where(j < nb, near_b[j], 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        mean_a = np.where(mask_a, near_a, 0).sum(axis=1) / na_b
-        mean_b = np.where(mask_b, near_b, 0).sum(axis=1) / nb_b
-    d = 0.5 * (mean_a + mean_b) / scale
-    d = np.where((na_b == 0) | (nb_b == 0), 1.0, d)
-    return np.where((na_b == 0) & (nb_b == 0), 0.0, d)
+        d = 0.5 * (sum_a / na + sum_b / nb) / scale
+    d = np.where((na == 0) | (nb == 0), 1.0, d)
+    return np.where((na == 0) & (nb == 0), 0.0, d).astype(np.float64)
 
 
 register_metric("range", range_distance, types=NUMBER_TYPES, params={"min": None, "max": None},

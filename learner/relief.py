@@ -65,7 +65,7 @@ def learned_weights(retriever: Retriever, learn, space, store, n: int) -> Weight
     if n < 4 or not len(wl.L):
         return wl.equal_fit(D, Y, anchors, cands, n)
     allowed = anchors[:, None] != cands[None, :]
-    w_l = learn(D[:, :, wl.L], Y, allowed)
+    w_l = learn(np.moveaxis(D[wl.L], 0, -1), Y, allowed)  # D is feature-major (K, m, c)
     w = wl.equal.copy()
     w[wl.L] = w_l
     return wl._calibrated(D, Y, anchors, cands, w, 0.0, False, {}, None, n, 0)

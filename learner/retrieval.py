@@ -21,9 +21,9 @@ from learner import metrics
 from learner.columns import CaseStore, make_column
 from learner.weights import WeightFit, WeightLearner
 
-MAX_ANCHORS = 400            # cases whose neighbourhoods the weight fit regresses on
+MAX_ANCHORS = 250            # cases whose neighbourhoods the weight fit regresses on
 MAX_PAIR_ELEMENTS = 8_000_000  # anchors x candidates x features held in memory by one fit
-_ANCHOR_BLOCK = 64
+PAIR_BLOCK = 200_000         # pairs whose distances are computed at once
 
 
 class EmptyLibraryError(LookupError):
@@ -54,23 +54,31 @@ class FeatureSpace:
         w = np.array([f.weight for f, _ in self.solution], float)
         self.solution_weights = w / w.sum() if w.sum() > 0 else np.full(len(w), 1.0 / max(len(w), 1))
 
+    def query_feature_distances(self, query_cols: dict, store: CaseStore, rows) -> list[np.ndarray]:
+        """Per feature, the (n,) distances of one query to the given rows of the store."""
+        return [query_cols[f.name].distance(m, self.params[f.name], 0, store.problem[f.name], rows)
+                for f, m in self.problem]
+
     def query_distances(self, query_cols: dict, store: CaseStore, rows) -> np.ndarray:
         """(n, K) distances of one query to the given rows of the store."""
-        return np.stack([query_cols[f.name].distance(m, self.params[f.name], 0, store.problem[f.name], rows)
-                         for f, m in self.problem], axis=1)
+        return np.stack(self.query_feature_distances(query_cols, store, rows), axis=1)
+
+    def pair_feature_distances(self, a: CaseStore, rows_a, b: CaseStore, rows_b) -> list[np.ndarray]:
+        """Per feature, the (N,) distances between a[rows_a[i]] and b[rows_b[i]]."""
+        return [a.problem[f.name].distance(m, self.params[f.name], rows_a, b.problem[f.name], rows_b)
+                for f, m in self.problem]
 
     def pair_distances(self, a: CaseStore, rows_a, b: CaseStore, rows_b) -> np.ndarray:
         """(N, K) distances between a[rows_a[i]] and b[rows_b[i]]."""
-        return np.stack([a.problem[f.name].distance(m, self.params[f.name], rows_a, b.problem[f.name], rows_b)
-                         for f, m in self.problem], axis=1)
+        return np.stack(self.pair_feature_distances(a, rows_a, b, rows_b), axis=1)
 
     def solution_distances(self, store: CaseStore, rows_a, rows_b) -> np.ndarray:
         """(N,) the spec's solution distance: the weighted mean of the solution features' metrics."""
-        total = np.zeros(len(rows_a))
+        total = 0.0
         for (f, m), share in zip(self.solution, self.solution_weights):
             col = store.solution[f.name]
-            total += share * col.distance(m, self.solution_params[f.name], rows_a, col, rows_b)
-        return total
+            total = total + share * col.distance(m, self.solution_params[f.name], rows_a, col, rows_b)
+        return np.asarray(total, float)
 
 
 def query_columns(spec, problem: dict) -> dict:
@@ -145,13 +153,17 @@ class Retriever(abc.ABC):
         return anchors, cands
 
     def _pair_tensors(self, space: FeatureSpace, store: CaseStore, anchors, cands):
+        """D (K, m, c) per-feature and Y (m, c) solution distances of every anchor to every candidate,
+        a block of anchors at a time (about PAIR_BLOCK pairs, so temporaries stay small)."""
         m, c, K = len(anchors), len(cands), len(space.problem)
-        D = np.empty((m, c, K), np.float32)
+        D = np.empty((K, m, c), np.float32)  # feature-major: see weights.scores
         Y = np.empty((m, c), np.float32)
-        for start in range(0, m, _ANCHOR_BLOCK):
-            block = anchors[start:start + _ANCHOR_BLOCK]
+        step = max(1, PAIR_BLOCK // max(c, 1))
+        for start in range(0, m, step):
+            block = anchors[start:start + step]
             I, J = np.repeat(block, c), np.tile(cands, len(block))
-            D[start:start + len(block)] = space.pair_distances(store, I, store, J).reshape(len(block), c, K)
+            for k, d in enumerate(space.pair_feature_distances(store, I, store, J)):
+                D[k, start:start + len(block)] = d.reshape(len(block), c)
             Y[start:start + len(block)] = space.solution_distances(store, I, J).reshape(len(block), c)
         return D, Y
 
@@ -176,10 +188,13 @@ class Retriever(abc.ABC):
                          confidence=confidence, strategy=self.strategy, rows=rows)
 
     def _select(self, model, qcols, n, k):
-        d_all = model.space.query_distances(qcols, model.store, slice(0, n))
-        s_all = d_all @ model.fit.weights
+        per_feature = model.space.query_feature_distances(qcols, model.store, slice(0, n))
+        s_all = np.zeros(n)
+        for w, d in zip(model.fit.weights, per_feature):
+            if w:
+                s_all += w * d
         rows = top_k(s_all, k, self.rng)
-        return rows, d_all[rows], s_all[rows]
+        return rows, np.stack([d[rows] for d in per_feature], axis=1), s_all[rows]
 
 
 class KNNRetriever(Retriever):

@@ -44,8 +44,14 @@ class WeightFit:
 
 
 def scores(D: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Weighted distance of every (anchor, candidate) pair: D (m, c, K) . w -> (m, c)."""
-    return np.tensordot(D, w.astype(D.dtype), axes=([2], [0]))
+    """Weighted distance of every (anchor, candidate) pair: sum_k w_k D[k] -> (m, c). D is stored
+    feature-major (K, m, c), so each term is one contiguous vector operation (no BLAS threads, which
+    only contend on a busy machine at these sizes)."""
+    s = np.zeros(D.shape[1:], D.dtype)
+    for k, wk in enumerate(np.asarray(w, float)):
+        if wk:
+            s += D.dtype.type(wk) * D[k]
+    return s
 
 
 def nearest_pairs(s: np.ndarray, allowed: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -155,7 +161,7 @@ class WeightLearner:
     def _pair_rows(D, Y, pairs, extra=None) -> tuple[np.ndarray, np.ndarray]:
         """Per-feature distances (N, K) and targets (N,) of the pairs, with F2's extra pairs appended."""
         rows, cols = pairs
-        d = D[rows, cols].astype(np.float64)
+        d = D[:, rows, cols].T.astype(np.float64)
         y = Y[rows, cols].astype(np.float64)
         if extra is not None and len(extra[1]):
             d = np.vstack([d, extra[0]])
@@ -206,7 +212,7 @@ class WeightLearner:
             w, _ = self._theta_to_weights(theta0)
         for r in range(rounds or self.rounds):
             if r > 0 or theta0 is not None:
-                pairs = _union(e_eq, nearest_pairs(scores(D, w), allowed, self.k_e), D.shape[1])
+                pairs = _union(e_eq, nearest_pairs(scores(D, w), allowed, self.k_e), D.shape[2])
             if len(pairs[0]) == 0:
                 return self.equal, pairs, None, True
             X, y = self._design(D, Y, pairs, extra)
@@ -227,22 +233,23 @@ class WeightLearner:
         s_eq = scores(D, self.equal)
         n_extra = 0 if extra is None else len(extra[1])
         fold_x = self.rng.permutation(n_extra) % max(1, len(np.unique(fold_a)))
-        per = {lam: np.full(D.shape[0] + n_extra, np.nan) for lam in self.lambdas}
+        m = D.shape[1]
+        per = {lam: np.full(m + n_extra, np.nan) for lam in self.lambdas}
         for i, f in enumerate(np.unique(fold_a)):
             train, test = fold_a != f, fold_a == f
             allowed_f = allowed & (fold_c != f)[None, :]
             e_eq = nearest_pairs(s_eq[train], allowed_f[train], self.k_e)
-            D_train, Y_train = D[train], Y[train]
+            D_train, Y_train = D[:, train], Y[train]
             extra_train = None if not n_extra else (extra[0][fold_x != i], extra[1][fold_x != i])
             for lam in self.lambdas:
                 w, pairs, _, _ = self._fit_one(D_train, Y_train, allowed_f[train], lam, e_eq, extra=extra_train,
                                                rounds=2)
-                per[lam][:D.shape[0]][test] = self._held_out_errors(D[test], Y[test], allowed_f[test], w)
+                per[lam][:m][test] = self._held_out_errors(D[:, test], Y[test], allowed_f[test], w)
                 if n_extra:
                     d_fit, y_fit = self._pair_rows(D_train, Y_train, pairs, extra_train)
                     a, b = calibrate(d_fit @ w, y_fit)
                     held = fold_x == i
-                    per[lam][D.shape[0]:][held] = (a + b * (extra[0][held] @ w) - extra[1][held]) ** 2
+                    per[lam][m:][held] = (a + b * (extra[0][held] @ w) - extra[1][held]) ** 2
         return per
 
     def choose_lambda(self, per: dict) -> float:
@@ -262,7 +269,8 @@ class WeightLearner:
 
     def fit(self, D, Y, anchor_rows, cand_rows, warm: WeightFit | None = None, extra=None,
             n_cases: int | None = None) -> WeightFit:
-        """Fit on the distances D (m anchors, c candidates, K features) and solution distances Y (m, c);
+        """Fit on the per-feature distances D (K features, m anchors, c candidates) and the solution
+        distances Y (m, c);
         anchor_rows / cand_rows are the library rows of both (to leave out self-pairs and make folds).
         `warm` (the previous fit) warm-starts the weights and keeps its lambda while the library has not
         grown by more than `recheck_growth`."""

@@ -17,7 +17,7 @@ def random_pointsets(n: int, max_points: int = 5, dim: int = 2) -> PointSets:
     points = np.full((n, max_points, dim), np.nan)
     for i, c in enumerate(counts):
         points[i, :c] = RNG.uniform(-10, 10, (c, dim))
-    return PointSets(points, counts)
+    return PointSets.from_points(points, counts)
 
 
 def samples(name: str, n: int = 300):
@@ -58,8 +58,8 @@ def test_range_symmetry_identity(name):
 def test_one_query_broadcasts_against_many(name):
     metric = get_metric(name)
     a, b, params = samples(name, 50)
-    one = PointSets(a.points[:1], a.counts[:1]) if name == "pointset" else a[:1]
-    first = PointSets(np.repeat(a.points[:1], 50, 0), np.repeat(a.counts[:1], 50)) if name == "pointset" \
+    one = PointSets.from_points(a.points[:1], a.counts[:1]) if name == "pointset" else a[:1]
+    first = PointSets.from_points(np.repeat(a.points[:1], 50, 0), np.repeat(a.counts[:1], 50)) if name == "pointset" \
         else np.repeat(a[:1], 50, axis=0)
     np.testing.assert_allclose(metric(one, b, **params), metric(first, b, **params))
 
@@ -100,7 +100,7 @@ def test_pointset_handles_different_counts():
         points = np.full((len(sets), width, 2), np.nan)
         for i, s in enumerate(sets):
             points[i, :len(s)] = np.reshape(s, (-1, 2))
-        return PointSets(points, np.array([len(s) for s in sets]))
+        return PointSets.from_points(points, np.array([len(s) for s in sets]))
 
     m = get_metric("pointset")
     one_pig = ps([(0, 0)], [(0, 0)], [(0, 0)], [], [])

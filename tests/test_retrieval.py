@@ -36,7 +36,7 @@ def one_by_one_distance(q, case):
     def ps(points):
         arr = np.full((1, max(len(points), 1), 2), np.nan)
         arr[0, :len(points)] = np.reshape(points, (-1, 2))
-        return PointSets(arr, np.array([len(points)]))
+        return PointSets.from_points(arr, np.array([len(points)]))
 
     d_pigs = get_metric("pointset")(ps(qp), ps(cp), scale=3.0)[0]
     return d_score + d_pigs
