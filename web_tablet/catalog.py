@@ -171,5 +171,6 @@ def object_extent(kind: str, type_: str, scale_x: float = 1.0, scale_y: float = 
 
 
 def triangle_vertices(w: float, h: float) -> list[tuple[float, float]]:
-    """Right triangle in its bounding box, centred on the box (the prefab's pivot)."""
+    """Right triangle in its bounding box, centred on the box (the prefab's pivot), right angle at the
+    bottom left as in the SB-orig Triangle prefab's collider path."""
     return [(-w / 2, -h / 2), (w / 2, -h / 2), (-w / 2, h / 2)]
