@@ -27,12 +27,21 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
+CLOUDS = ((150, 140, 1.0), (430, 100, 0.7), (690, 190, 1.1), (900, 130, 0.8))   # x px, y px, size
+
+
 def _sky() -> Image.Image:
     grad = Image.new("RGB", (1, SCREEN_H))
     for y in range(SCREEN_H):
         f = y / (SCREEN_H - 1)
         grad.putpixel((0, y), tuple(round(a + (b - a) * f) for a, b in zip(SKY_TOP, SKY_BOTTOM)))
-    return grad.resize((SCREEN_W, SCREEN_H))
+    sky = grad.resize((SCREEN_W, SCREEN_H))
+    d = ImageDraw.Draw(sky)
+    for cx, cy, k in CLOUDS:
+        for dx, dy, r in ((-40, 8, 26), (-10, -8, 34), (28, 4, 28), (55, 12, 20)):
+            d.ellipse([cx + k * (dx - r), cy + k * (dy - r), cx + k * (dx + r), cy + k * (dy + r)],
+                      fill=(250, 252, 255))
+    return sky
 
 
 _SKY: Image.Image | None = None
