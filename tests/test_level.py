@@ -193,3 +193,28 @@ def test_huge_and_missing_files_are_refused(tmp_path):
         load_level(tmp_path / "absent.xml")
     with pytest.raises(LevelError, match="cannot read"):
         load_level(tmp_path)
+
+
+def test_mangled_level_files_give_a_level_or_a_level_error():
+    import random
+    rng = random.Random(11)
+    originals = [p.read_bytes() for p in bundled_level_paths()] + [GOOD, GOOD.decode().encode("utf-16")]
+    outcomes = {"level": 0, "error": 0}
+    for _ in range(400):
+        data = bytearray(rng.choice(originals))
+        for _ in range(rng.randint(1, 5)):
+            pos = rng.randrange(len(data))
+            op = rng.random()
+            if op < 0.4:
+                data[pos] = rng.randrange(256)
+            elif op < 0.7:
+                del data[pos:pos + rng.randint(1, 40)]
+            else:
+                data[pos:pos] = rng.choice([b"<", b">", b'"', b"nan", b"1e999", b"</Level>", b"&x;", b"<!DOCTYPE"])
+        try:
+            parse_level(bytes(data), "m.xml")
+            outcomes["level"] += 1
+        except LevelError as e:
+            assert str(e).startswith("m.xml"), e
+            outcomes["error"] += 1
+    assert outcomes["level"] > 0 and outcomes["error"] > 0

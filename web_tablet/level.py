@@ -236,13 +236,13 @@ def _refuse_dtd(text: str, source: str) -> None:
 
 
 def _parser() -> etree.XMLParser:
+    # encoding= overrides the declared one, which real files get wrong (decoding was done above)
     return etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
-                           remove_comments=True, remove_pis=True)
+                           remove_comments=True, remove_pis=True, encoding="utf-8")
 
 
 def _strict(text: str) -> etree._Element:
-    body = re.sub(r"^\s*<\?xml[^>]*\?>", lambda m: "\n" * m.group().count("\n"), text, count=1)
-    return etree.fromstring(body, _parser())
+    return etree.fromstring(text.encode("utf-8"), _parser())
 
 
 def _parse_xml(text: str, source: str, repairs: list[str]) -> etree._Element:
