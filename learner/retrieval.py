@@ -121,7 +121,9 @@ class Retriever(abc.ABC):
     def __init__(self, spec, k: int | None = None, seed: int = 0, max_anchors: int = MAX_ANCHORS):
         self.spec = spec
         self.k = k or spec.k
+        # two generators, so a fit in a worker thread does not change which tied case a query picks
         self.rng = np.random.default_rng(seed)
+        self.fit_rng = np.random.default_rng([seed, 1])
         self.max_anchors = max_anchors
         self.learner = WeightLearner([f.learned for f in spec.problem],
                                      [0.0 if f.weight is None else f.weight for f in spec.problem], seed=seed)
@@ -148,8 +150,8 @@ class Retriever(abc.ABC):
         """Anchor rows and candidate rows for a fit, within the memory budget (linear in n)."""
         m = min(n, self.max_anchors)
         c = min(n, max(m, MAX_PAIR_ELEMENTS // max(1, m * K)))
-        anchors = np.sort(self.rng.choice(n, m, replace=False))
-        cands = np.arange(n) if c == n else np.sort(self.rng.choice(n, c, replace=False))
+        anchors = np.sort(self.fit_rng.choice(n, m, replace=False))
+        cands = np.arange(n) if c == n else np.sort(self.fit_rng.choice(n, c, replace=False))
         return anchors, cands
 
     def _pair_tensors(self, space: FeatureSpace, store: CaseStore, anchors, cands):
@@ -232,8 +234,8 @@ class RandomRetriever(Retriever):
     def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
         if n < 2:
             return WeightFit(weights=self.learner.equal, n_cases=n)
-        I = self.rng.integers(0, n, 512)
-        J = self.rng.integers(0, n, 512)
+        I = self.fit_rng.integers(0, n, 512)
+        J = self.fit_rng.integers(0, n, 512)
         keep = I != J
         y = space.solution_distances(store, I[keep], J[keep])
         return WeightFit(weights=self.learner.equal, calibration=(float(np.mean(y)) if len(y) else 0.0, 0.0),

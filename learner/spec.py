@@ -308,7 +308,7 @@ def _metric_params(me, type_key, where, loc, problems) -> tuple:
             problems.append(loc.problem(me, f"{where}: metric parameter {attr}={value!r} is not a finite number", attr))
             continue
         params.append((attr, number))
-    given = {k for k, _ in params}
+    given = set(me.attrib) - {"name"}  # a bad value is reported once, above, not also as missing
     for p, default in metric.params.items():
         if default is metrics.REQUIRED and p not in given:
             problems.append(loc.problem(me, f"{where}: metric {name!r} needs parameter {p!r}"))
