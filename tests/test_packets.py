@@ -185,3 +185,29 @@ def test_random_drags_always_give_a_parseable_touch_packet():
         if tab.game.phase in ("won", "lost"):
             tab.restart()
     assert {"not-near-bird", "backward"} <= reasons
+
+
+def test_mangled_packets_parse_or_raise_packet_error():
+    import random
+    rng = random.Random(5)
+    g = Game(load_level(bundled_level_paths()[3]))
+    originals = [packets.state_packet(g, 1),
+                 packets.touch_packet(1, 0.0, "teacher", "L", 0, (1, 2, 0), (3, 4, 0.5), (30.0, 0.5)),
+                 packets.shot_result_packet(2, 1.0, "L", 1, g.launch(20.0, 1.0))]
+    errors = 0
+    for _ in range(400):
+        data = bytearray(rng.choice(originals).encode())
+        for _ in range(rng.randint(1, 4)):
+            pos = rng.randrange(len(data))
+            op = rng.random()
+            if op < 0.4:
+                data[pos] = rng.randrange(256)
+            elif op < 0.7:
+                del data[pos:pos + rng.randint(1, 20)]
+            else:
+                data[pos:pos] = rng.choice([b"<", b'"', b"nan", b"-1", b"&x;", b"\xff"])
+        try:
+            packets.parse_packet(bytes(data))
+        except PacketError:
+            errors += 1
+    assert errors > 300
