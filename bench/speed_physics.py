@@ -1,6 +1,7 @@
 """The physics part of `teachpad bench speed`: how much faster than real time a shot simulates to rest,
 on the heaviest real Science Birds level beside the checkout and on every bundled level, plus the cost
-of loading (with its settle phase), of a snapshot / restore pair and of a state packet."""
+of loading (with its settle phase), of a snapshot / restore pair, of a state packet and of a rendered
+screen."""
 from __future__ import annotations
 
 import os
@@ -82,6 +83,10 @@ def section() -> list[Measurement]:
                                median_seconds(lambda: packets.state_packet(game, 0), 21) * 1e3, "ms"))
         out.append(Measurement(SECTION, f"state packet parse ({heavy.name})",
                                median_seconds(lambda: packets.parse_state_packet(text), 21) * 1e3, "ms"))
+    from web_tablet.render import render_png
+    shown = Game(load_level(bundled_level_paths()[-1]))
+    out.append(Measurement(SECTION, f"render the tablet screen as PNG ({shown.level.name})",
+                           median_seconds(lambda: render_png(shown), 7) * 1e3, "ms"))
     for path in bundled_level_paths():
         level = load_level(path)
         wall, cpu = shot_ratios(level)
