@@ -260,7 +260,8 @@ def _parse_xml(text: str, source: str, repairs: list[str]) -> etree._Element:
                                for tag, line in closed)
                 return root
         line, col = first.position
-        raise LevelError(source, line, f"not well-formed XML: {first.msg}", col) from None
+        msg = re.sub(r", line \d+, column \d+$", "", first.msg)
+        raise LevelError(source, line, f"not well-formed XML: {msg}", col) from None
 
 
 _START_TAG = re.compile(r"<(%s)\b([^<>]*?)(/?)>" % "|".join(LEAF_TAGS))
