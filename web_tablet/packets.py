@@ -7,6 +7,7 @@ return a dataclass; a built packet parses back to the values it was built from.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 from lxml import etree
@@ -159,7 +160,8 @@ def _parse_root(text: str | bytes, expected: str | None = None) -> etree._Elemen
         root = etree.fromstring(raw, parser)
     except etree.XMLSyntaxError as e:
         line, col = e.position
-        raise PacketError(f"packet is not well-formed XML at {line}:{col}: {e.msg}") from None
+        msg = re.sub(r", line \d+, column \d+$", "", e.msg)
+        raise PacketError(f"packet is not well-formed XML at {line}:{col}: {msg}") from None
     if expected is not None and root.tag != expected:
         raise PacketError(f"expected a <{expected}> packet, got <{root.tag}>")
     return root
