@@ -141,9 +141,11 @@ class CaseLibrary:
 
         return _Tx()
 
-    def _use_spec(self, spec: Spec, spec_id: int) -> None:
-        self.spec, self._spec_id, self._encoder = spec, spec_id, Encoder(spec)
-        self._stores = {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
+    def _use_spec(self, spec: Spec, spec_id: int, stores: dict | None = None) -> None:
+        """Switch to `spec` with its filled stores (built before the switch, so `store()` never hands
+        out a half-built one)."""
+        stores = stores or {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
+        self.spec, self._spec_id, self._encoder, self._stores = spec, spec_id, Encoder(spec), stores
 
     def _load(self) -> None:
         rows = self._db.execute(
@@ -188,11 +190,12 @@ class CaseLibrary:
         encode raises `ExtractionError` (or `xmlsafe.UnsafeXmlError`) and stores nothing."""
         if kind not in KINDS:
             raise LibraryError(f"kind must be one of {KINDS}, not {kind!r}")
-        problem, solution = self.encode(problem_packet, solution_packet)
         prov = Provenance.of(provenance)
-        with self._transaction():
-            cid = self._insert(kind, problem_packet, solution_packet, problem, solution, outcome, prov, reused)
-        self._stores[kind].append(cid, problem, solution, outcome, reused)
+        with self._lock:  # encoded, stored and appended under one spec, even beside a re-encode
+            problem, solution = self.encode(problem_packet, solution_packet)
+            with self._transaction():
+                cid = self._insert(kind, problem_packet, solution_packet, problem, solution, outcome, prov, reused)
+            self._stores[kind].append(cid, problem, solution, outcome, reused)
         return cid
 
     def add_trial(self, problem_packet, solution_packet, outcome=None, provenance=None, reused=None) -> int:
@@ -203,13 +206,14 @@ class CaseLibrary:
     def add_cases(self, rows, kind: str = "demonstration") -> list[int]:
         """Bulk import of (problem_packet, solution_packet, outcome, provenance) in ONE transaction (for
         imports and benchmarks; the teaching path uses `add_case`)."""
-        encoded = [(p, s, *self.encode(p, s), o, Provenance.of(pr)) for p, s, o, pr in rows]
-        ids = []
-        with self._transaction():
-            for p, s, pe, se, o, pr in encoded:
-                ids.append(self._insert(kind, p, s, pe, se, o, pr, None))
-        for cid, (_, _, pe, se, o, _) in zip(ids, encoded):
-            self._stores[kind].append(cid, pe, se, o, None)
+        with self._lock:
+            encoded = [(p, s, *self.encode(p, s), o, Provenance.of(pr)) for p, s, o, pr in rows]
+            ids = []
+            with self._transaction():
+                for p, s, pe, se, o, pr in encoded:
+                    ids.append(self._insert(kind, p, s, pe, se, o, pr, None))
+            for cid, (_, _, pe, se, o, _) in zip(ids, encoded):
+                self._stores[kind].append(cid, pe, se, o, None)
         return ids
 
     def _insert(self, kind, p_xml, s_xml, problem, solution, outcome, prov: Provenance, reused) -> int:
@@ -224,27 +228,30 @@ class CaseLibrary:
 
     def revise(self, case_id: int, outcome: Outcome) -> None:
         """Record the outcome of a case or trial (the revise step)."""
-        with self._transaction():
-            cur = self._db.execute(
-                "UPDATE cases SET score=?, killed=?, success=?, revised=? WHERE id=? AND task_id=?",
-                (outcome.score, outcome.killed, int(outcome.success), time.time(), case_id, self._task_id))
-            if cur.rowcount != 1:
-                raise LibraryError(f"no case {case_id} in task {self.task!r}")
-        for store in self._stores.values():
-            store.set_outcome(case_id, outcome)
+        with self._lock:
+            with self._transaction():
+                cur = self._db.execute(
+                    "UPDATE cases SET score=?, killed=?, success=?, revised=? WHERE id=? AND task_id=?",
+                    (outcome.score, outcome.killed, int(outcome.success), time.time(), case_id, self._task_id))
+                if cur.rowcount != 1:
+                    raise LibraryError(f"no case {case_id} in task {self.task!r}")
+            for store in self._stores.values():
+                store.set_outcome(case_id, outcome)
 
     def case(self, case_id: int) -> Case:
-        row = self._db.execute(_CASE_SELECT + " AND id=?", (self._task_id, case_id)).fetchone()
+        with self._lock:
+            row = self._db.execute(_CASE_SELECT + " AND id=?", (self._task_id, case_id)).fetchone()
         if row is None:
             raise LibraryError(f"no case {case_id} in task {self.task!r}")
         return _case(row)
 
     def cases(self, kind: str | None = "demonstration") -> list[Case]:
         """The cases of one kind (None: all), oldest first."""
-        if kind is None:
-            rows = self._db.execute(_CASE_SELECT + " ORDER BY id", (self._task_id,))
-        else:
-            rows = self._db.execute(_CASE_SELECT + " AND kind=? ORDER BY id", (self._task_id, kind))
+        with self._lock:  # one connection serves every thread: never read inside another's transaction
+            if kind is None:
+                rows = self._db.execute(_CASE_SELECT + " ORDER BY id", (self._task_id,)).fetchall()
+            else:
+                rows = self._db.execute(_CASE_SELECT + " AND kind=? ORDER BY id", (self._task_id, kind)).fetchall()
         return [_case(r) for r in rows]
 
     def count(self, kind: str | None = None) -> int:
@@ -258,10 +265,11 @@ class CaseLibrary:
 
     def clear(self) -> None:
         """Delete every case of this task (the spec history stays)."""
-        with self._transaction():
-            self._db.execute("DELETE FROM cases WHERE task_id=?", (self._task_id,))
-        if self.spec is not None:
-            self._stores = {k: CaseStore(self.spec.problem, self.spec.solution) for k in KINDS}
+        with self._lock:
+            with self._transaction():
+                self._db.execute("DELETE FROM cases WHERE task_id=?", (self._task_id,))
+            if self.spec is not None:
+                self._stores = {k: CaseStore(self.spec.problem, self.spec.solution) for k in KINDS}
 
     # ------------------------------------------------------------ specs
 
@@ -269,30 +277,33 @@ class CaseLibrary:
         """Make `spec` the one in force: re-encode every case from its raw packets and append the spec to
         the history, in one transaction. If a case cannot be encoded, raise `ExtractionError` naming it
         and change nothing."""
-        encoder = Encoder(spec)
-        rows = self._db.execute("SELECT id, kind, problem_xml, solution_xml, score, killed, success, reused "
-                                "FROM cases WHERE task_id=? ORDER BY id", (self._task_id,)).fetchall()
-        encoded = []
-        for cid, kind, p, s, score, killed, success, reused in rows:
-            pe = encoder.problem(p, f"case {cid} problem packet")
-            se = encoder.solution(s, f"case {cid} solution packet")
-            outcome = None if score is None else Outcome(score, killed or 0, bool(success))
-            encoded.append((cid, kind, pe, se, outcome, reused))
-        xml = spec.to_xml()
-        with self._transaction():
-            spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
-                                       (self._task_id, xml, time.time(), len(rows))).lastrowid
-            self._db.executemany("UPDATE cases SET problem=?, solution=?, spec_id=? WHERE id=?",
-                                 [(_encode_json(pe), _encode_json(se), spec_id, cid)
-                                  for cid, _, pe, se, _, _ in encoded])
-        self._use_spec(spec, spec_id)
-        for cid, kind, pe, se, outcome, reused in encoded:
-            self._stores[kind].append(cid, pe, se, outcome, reused)
+        with self._lock:  # no case is added, revised or read half-way through
+            encoder = Encoder(spec)
+            rows = self._db.execute("SELECT id, kind, problem_xml, solution_xml, score, killed, success, reused "
+                                    "FROM cases WHERE task_id=? ORDER BY id", (self._task_id,)).fetchall()
+            encoded = []
+            for cid, kind, p, s, score, killed, success, reused in rows:
+                pe = encoder.problem(p, f"case {cid} problem packet")
+                se = encoder.solution(s, f"case {cid} solution packet")
+                outcome = None if score is None else Outcome(score, killed or 0, bool(success))
+                encoded.append((cid, kind, pe, se, outcome, reused))
+            xml = spec.to_xml()
+            with self._transaction():
+                spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
+                                           (self._task_id, xml, time.time(), len(rows))).lastrowid
+                self._db.executemany("UPDATE cases SET problem=?, solution=?, spec_id=? WHERE id=?",
+                                     [(_encode_json(pe), _encode_json(se), spec_id, cid)
+                                      for cid, _, pe, se, _, _ in encoded])
+            stores = {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
+            for cid, kind, pe, se, outcome, reused in encoded:
+                stores[kind].append(cid, pe, se, outcome, reused)
+            self._use_spec(spec, spec_id, stores)
 
     def spec_history(self) -> list[tuple[int, float, str]]:
         """(spec id, time applied, XML) of every spec this task used, oldest first."""
-        return [tuple(r) for r in self._db.execute(
-            "SELECT id, applied, xml FROM spec WHERE task_id=? ORDER BY id", (self._task_id,))]
+        with self._lock:
+            return [tuple(r) for r in self._db.execute(
+                "SELECT id, applied, xml FROM spec WHERE task_id=? ORDER BY id", (self._task_id,))]
 
     # ------------------------------------------------------------ export
 

@@ -203,3 +203,37 @@ def test_bulk_add_is_one_transaction(lib):
     assert len(lib) == 0
     ids = lib.add_cases(rows[:5])
     assert len(ids) == 5 and len(lib) == 5
+
+
+def test_cases_added_during_a_reencode_are_encoded_with_the_new_spec(tmp_path):
+    import threading
+
+    lib = CaseLibrary(tmp_path / "race.sqlite", "toy")
+    lib.reencode(SPEC)
+    lib.add_cases([(toy_state(i), toy_touch(i), None, None) for i in range(200)])
+    doubled = parse_spec(SMALL_SPEC.replace("number(/state/@score)", "2 * number(/state/@score)"))
+    started, done = threading.Event(), threading.Event()
+
+    def writer():
+        started.set()
+        i = 0
+        while not done.is_set() or i < 20:
+            lib.add_case(toy_state(i % 50), toy_touch(1.0))
+            i += 1
+
+    thread = threading.Thread(target=writer)
+    thread.start()
+    started.wait()
+    for spec in (doubled, SPEC, doubled):
+        lib.reencode(spec)
+    done.set()
+    thread.join()
+    cases = lib.cases()
+    assert len(lib.store()) == len(cases) == len(lib)
+    latest = lib._db.execute("SELECT max(id) FROM spec").fetchone()[0]
+    assert {r[0] for r in lib._db.execute("SELECT DISTINCT spec_id FROM cases")} == {latest}
+    score_of = {c.id: c.problem["score"] for c in cases}
+    store = lib.store()
+    assert all(store.problem["score"].value(r) == score_of[int(cid)] for r, cid in enumerate(store.ids))
+    assert all(c.problem["score"] == 2 * float(c.problem_xml.split('"')[1]) for c in cases)
+    lib.close()
