@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from learner.spec import SpecError, check_spec, parse_spec
+from learner.spec import check_spec, parse_spec
 
 
 def register(sub) -> None:

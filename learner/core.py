@@ -52,9 +52,10 @@ class Learner:
 
     def use_strategy(self, strategy: str, k: int | None = None) -> None:
         """Switch the retrieval strategy (adaptive, knn, random) and optionally k; refits."""
-        retriever = make_retriever(self.spec, strategy, k or self._k, self.seed)
-        retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
-        self.retriever, self._strategy, self._k = retriever, strategy, k or self._k
+        with self._fit_lock:
+            retriever = make_retriever(self.spec, strategy, k or self._k, self.seed)
+            retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
+            self.retriever, self._strategy, self._k = retriever, strategy, k or self._k
 
     def apply_spec(self, spec: Spec | str) -> None:
         """Use a new spec: re-encode every case from its raw packets and refit. A spec that does not

@@ -149,3 +149,30 @@ def test_reuse_outcome_target_learns_from_trials():
     assert w[1] > w[0] + w[2]
     f1 = AdaptiveRetriever(parse_spec(synthetic_spec(3)), seed=0).fit(demos, lib.store("trial"))
     np.testing.assert_array_equal(f1.model_.fit.weights, np.ones(3))  # F1 alone learns nothing here
+
+
+def spearman(a, b) -> float:
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def test_predicted_error_ranks_the_actual_error():
+    """g-hat, the confidence returned with each retrieval, is higher where the reused solution is worse,
+    so asking for help on the least confident 30 % leaves a lower error on the rest."""
+    rng = np.random.default_rng(5)
+    spec = parse_spec(synthetic_spec(8))
+    x, y, _ = sparse_task(200, rng)
+    lib = fitted_library(spec, x, y)
+    r = AdaptiveRetriever(spec, seed=0).fit(lib.store())
+    xq, _, yq = sparse_task(300, rng)
+    span = np.ptp(y)
+    conf, err = [], []
+    for q, t in zip(xq, yq):
+        got = r.query({f"x{j}": float(v) for j, v in enumerate(q)}, 1)
+        conf.append(got.confidence)
+        err.append(abs(y[got.rows[0]] - t) / span)
+    conf, err = np.array(conf), np.array(err)
+    assert np.all((conf >= 0) & (conf <= 1)) and conf.std() > 0
+    assert spearman(conf, err) > 0.2
+    confident = conf <= np.quantile(conf, 0.7)
+    assert err[confident].mean() < 0.95 * err.mean()
