@@ -328,13 +328,15 @@ def check_sample(spec: Spec, spec_text, packet, packet_name: str = "sample packe
     data = xmlsafe.as_bytes(spec_text)
     spec_root = xmlsafe.parse(data, spec.source)
     loc = xmlsafe.Locator(spec_root, data, spec.source)
-    by_packet = {spec.problem_packet: ("problem", spec.problem), spec.solution_packet: ("solution", spec.solution)}
-    if root.tag not in by_packet and not (spec.outcome and spec.outcome.packet == root.tag):
-        expected = ", ".join(f"<{p}>" for p in by_packet)
+    sections = [("problem", spec.problem_packet, spec.problem), ("solution", spec.solution_packet, spec.solution)]
+    readers = [p for _, p, _ in sections] + ([spec.outcome.packet] if spec.outcome else [])
+    if root.tag not in readers:
+        expected = ", ".join(f"<{p}>" for p in dict.fromkeys(readers))
         return [loc.problem(spec_root, f"{packet_name} is <{root.tag}>, which no section reads (expected {expected})")]
     problems = []
-    if root.tag in by_packet:
-        tag, features = by_packet[root.tag]
+    for tag, packet, features in sections:
+        if packet != root.tag:
+            continue
         elements = {e.get("name"): e for e in spec_root.find(tag).findall("feature")}
         for f in features:
             try:

@@ -67,13 +67,16 @@ def nearest_pairs(s: np.ndarray, allowed: np.ndarray, k: int) -> tuple[np.ndarra
     return rows[ok], cols[ok]
 
 
-def _union(a: tuple, b: tuple, c: int) -> tuple[np.ndarray, np.ndarray]:
-    codes = np.unique(np.concatenate([a[0] * c + a[1], b[0] * c + b[1]]))
-    return codes // c, codes % c
+def _union(a: tuple, b: tuple, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs in either set, each once (a mask over the (m, c) grid: linear, no hashing)."""
+    mask = np.zeros(shape, bool)
+    mask[a] = True
+    mask[b] = True
+    return np.nonzero(mask)
 
 
 def solve_nonneg_ls(G: np.ndarray, h: np.ndarray, theta0: np.ndarray | None = None,
-                    max_iter: int = 2000, block: int = 40, tol: float = 1e-10) -> np.ndarray:
+                    max_iter: int = 2000, block: int = 8, tol: float = 1e-10) -> np.ndarray:
     """min theta' G theta - 2 h' theta with theta[1:] >= 0 (theta[0], the intercept, is free), by
     projected accelerated gradient descent on the Jacobi-scaled problem with step 1/L_max. Every
     `block` steps the free set the descent has found is tried exactly (one Newton step on it) and
@@ -212,7 +215,7 @@ class WeightLearner:
             w, _ = self._theta_to_weights(theta0)
         for r in range(rounds or self.rounds):
             if r > 0 or theta0 is not None:
-                pairs = _union(e_eq, nearest_pairs(scores(D, w), allowed, self.k_e), D.shape[2])
+                pairs = _union(e_eq, nearest_pairs(scores(D, w), allowed, self.k_e), D.shape[1:])
             if len(pairs[0]) == 0:
                 return self.equal, pairs, None, True
             X, y = self._design(D, Y, pairs, extra)

@@ -128,3 +128,15 @@ def test_fit_in_a_worker_thread_while_querying(tmp_path):
     thread.join()
     assert errors == [] and len(models) == 4 and len(set(map(id, models))) == 4
     assert len(learner.library) == 80 + answers // 5
+
+
+def test_learner_imports_no_tablet_robot_app_or_bench():
+    import subprocess
+    import sys
+
+    code = ("import sys, pkgutil, importlib, learner\n"
+            "for m in pkgutil.iter_modules(learner.__path__): importlib.import_module('learner.' + m.name)\n"
+            "print(sorted({n.split('.')[0] for n in sys.modules} & {'web_tablet', 'robot', 'app', 'bench'}))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"

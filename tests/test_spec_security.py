@@ -8,6 +8,7 @@ import socket
 import subprocess
 import sys
 import textwrap
+import threading
 
 import pytest
 
@@ -31,12 +32,26 @@ def refused(text: str) -> str:
 
 
 def test_xxe_spec_is_refused_and_the_file_is_never_opened(tmp_path):
-    # The entity names a FIFO with no writer: opening it for reading would block, so a parser that
-    # tried to read it would hang the child process and fail this test by its timeout.
+    # The entity names a FIFO. A writer thread blocks in open() until someone opens the FIFO for
+    # reading: if the parser in the child process did, the writer wakes before the child is done;
+    # otherwise only the test's own reader, opened after the child exited, wakes it.
     fifo = tmp_path / "secret"
     os.mkfifo(fifo)
     spec = tmp_path / "xxe.xml"
     spec.write_text(with_doctype(f'<!DOCTYPE taskSpec [<!ENTITY xxe SYSTEM "file://{fifo}">]>', "&xxe;"))
+    state = {"child_done": False, "woken_after_child": None}
+
+    def writer():
+        fd = os.open(fifo, os.O_WRONLY)
+        state["woken_after_child"] = state["child_done"]
+        try:
+            os.write(fd, b"SECRET")
+        except BrokenPipeError:
+            pass
+        os.close(fd)
+
+    thread = threading.Thread(target=writer, daemon=True)
+    thread.start()
     code = textwrap.dedent(f"""
         from learner.spec import load_spec, SpecError
         try:
@@ -45,11 +60,13 @@ def test_xxe_spec_is_refused_and_the_file_is_never_opened(tmp_path):
             print(e)
     """)
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    state["child_done"] = True
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    thread.join(timeout=30)
+    os.close(reader)
     assert done.returncode == 0, done.stderr
-    assert "DOCTYPE is not allowed" in done.stdout
-    # nobody ever opened the FIFO for reading: a non-blocking writer finds no reader
-    with pytest.raises(OSError):
-        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+    assert "DOCTYPE is not allowed" in done.stdout and "SECRET" not in done.stdout
+    assert state["woken_after_child"] is True
 
 
 def test_xxe_contents_never_appear(tmp_path):
