@@ -19,7 +19,11 @@ from typing import Iterator
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
+
+from app.recorder import encode
+from app.recorder_topics import topic
 
 try:
     import fcntl
@@ -193,22 +197,27 @@ class RecoveryReport:
     discarded_bytes: int = 0
     problems: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    from_library: int = 0  # messages added from the library file (committed, never recorded)
+    reconciled: str = ""   # what the library reconciliation consulted
 
     def describe(self) -> str:
         if not self.recovered:
             return f"{self.path}: not recovered: " + "; ".join(self.problems)
-        return (f"{self.path}: recovered {self.messages} messages and {self.attachments} attachments "
+        added = f", {self.from_library} more from the library" if self.from_library else ""
+        return (f"{self.path}: recovered {self.messages} messages{added} and {self.attachments} attachments "
                 f"in {self.seconds:.2f} s; {self.discarded_bytes} bytes discarded")
 
     def as_dict(self) -> dict:
         return {"path": str(self.path), "recovered": self.recovered, "messages": self.messages,
                 "attachments": self.attachments, "by_topic": self.by_topic,
                 "last_log_time": self.last_log_time, "discarded_bytes": self.discarded_bytes,
+                "from_library": self.from_library, "reconciled": self.reconciled,
                 "problems": self.problems, "seconds": round(self.seconds, 3)}
 
 
-def rewrite(found: Recording, out: io.BufferedIOBase) -> None:
-    """Write everything in `found` into a new, finished, indexed MCAP stream."""
+def rewrite(found: Recording, out: io.BufferedIOBase, extra: list[tuple[str, int, dict]] = ()) -> None:
+    """Write everything in `found`, then the `extra` (topic, log time, payload) messages, into a new,
+    finished, indexed MCAP stream."""
     w = Writer(out, compression=CompressionType.ZSTD)
     w.start(profile="", library=found.header_library or "teachpad")
     schema_ids: dict[int, int] = {}
@@ -227,13 +236,26 @@ def rewrite(found: Recording, out: io.BufferedIOBase) -> None:
             channel_ids[m.channel_id] = w.register_channel(ch.topic, ch.message_encoding,
                                                            schema_ids.get(ch.schema_id, 0), dict(ch.metadata))
         w.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+    by_topic = {found.channels[old].topic: new for old, new in channel_ids.items()}
+    sequences = {found.channels[m.channel_id].topic: m.sequence for m in found.messages}
+    for name, log_time, payload in extra:
+        if name not in by_topic:
+            t = topic(name)
+            sid = w.register_schema(t.schema_name, SchemaEncoding.JSONSchema, json.dumps(t.schema).encode())
+            by_topic[name] = w.register_channel(name, MessageEncoding.JSON, sid)
+        sequences[name] = sequences.get(name, 0) + 1
+        w.add_message(by_topic[name], log_time, encode(payload), log_time, sequences[name])
     w.finish()
 
 
-def recover(path: str | os.PathLike, out: str | os.PathLike | None = None) -> RecoveryReport:
+def recover(path: str | os.PathLike, out: str | os.PathLike | None = None,
+            reconcile: bool = True) -> RecoveryReport:
     """Rewrite an unfinished recording into a valid indexed file: to `out`, or in place (the original is
-    replaced only after the new file was read back with every message). Raises LogError for a file that
-    is not MCAP or is being written."""
+    replaced only after the new file was read back with every message). With `reconcile`, cases and
+    outcomes the session's library committed but the recording never received are added (see
+    `app.log_reconcile`). Raises LogError for a file that is not MCAP or is being written."""
+    from app.log_reconcile import library_events
+
     t0 = time.perf_counter()
     path = Path(path)
     if in_use(path):
@@ -243,17 +265,24 @@ def recover(path: str | os.PathLike, out: str | os.PathLike | None = None) -> Re
     tmp = target.with_name(target.name + ".recovering")
     report = RecoveryReport(path, False, problems=list(found.problems),
                             discarded_bytes=found.size - found.good_bytes)
+    extra: list = []
+    if reconcile and not found.finished:
+        try:
+            extra, report.reconciled = library_events(found)
+        except Exception as e:  # an unreadable library must not stop the log's own recovery
+            report.problems.append(f"{path}: library not reconciled: {e}")
     try:
         with open(tmp, "wb") as f:
-            rewrite(found, f)
+            rewrite(found, f, extra)
             f.flush()
             os.fsync(f.fileno())
         with open(tmp, "rb") as f:
             reader = make_reader(f)
             stats = reader.get_summary().statistics
             count = sum(1 for _ in reader.iter_messages(log_time_order=False))
-        if count != len(found.messages) or stats.message_count != count:
-            raise LogError(f"{tmp}: read back {count} of {len(found.messages)} messages")
+        expected = len(found.messages) + len(extra)
+        if count != expected or stats.message_count != count:
+            raise LogError(f"{tmp}: read back {count} of {expected} messages")
         os.replace(tmp, target)
     except Exception as e:
         tmp.unlink(missing_ok=True)
@@ -262,6 +291,7 @@ def recover(path: str | os.PathLike, out: str | os.PathLike | None = None) -> Re
         return report
     report.recovered = True
     report.messages = len(found.messages)
+    report.from_library = len(extra)
     report.attachments = len(found.attachments)
     for m in found.log_messages():
         report.by_topic[m.topic] = report.by_topic.get(m.topic, 0) + 1

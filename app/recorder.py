@@ -335,7 +335,7 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     recorder.record("/robot_description", robot_description(URDF_PATH.read_bytes()))
     recorder.record("/session/event", {"event": "session_start", "details": {
         "library": str(learner.library.path), "cases": learner.library.count(None)}})
-    placement = (room.robot_rotation(), room.robot_position) if room is not None else None
+    placement = (room.robot_rotation, room.robot_position) if room is not None else None
     stream = RobotStream(recorder, RobotTransforms(torso_in_world=placement) if placement else None)
     # the session announced its first mode before anyone listened: record where it stands now
     mode = {"mode": session.mode, "level": session.level_name, "level_index": session.level_index,

@@ -20,6 +20,7 @@ _INT = {"type": "integer"}
 _NUM = {"type": ["number", "null"]}  # null where a value is not finite (JSON has no NaN)
 _BOOL = {"type": "boolean"}
 _XML = {"type": "string", "description": "the packet's XML, verbatim as sent"}
+_RECOVERED = {"type": "boolean", "description": "true: added by recovery from the library file"}
 _VALUES = {"type": "object", "description": "feature name -> value (number, string, bool or list)"}
 _PROVENANCE = {"type": "object", "description": "as the library stores it: source, level, session, time",
                "properties": {"source": _STR, "level": _STR, "session": _STR, "time": {"type": "number"}}}
@@ -80,17 +81,18 @@ _TOPICS = [
         False, "every shot result (raw XML) with score and pigs killed"),
     Topic("/learner/case_added", _own("CaseAdded", "A demonstration committed to the case library.", {
         "case_id": _INT, "library_size": _INT, "state_xml": _XML, "touch_xml": _XML,
-        "provenance": _PROVENANCE, "problem": _VALUES, "solution": _VALUES},
+        "provenance": _PROVENANCE, "problem": _VALUES, "solution": _VALUES, "recovered": _RECOVERED},
         ["case_id", "library_size", "state_xml", "touch_xml", "provenance"]),
         True, "a case committed: both packets, provenance, its encoded problem and solution"),
     Topic("/learner/case_revised", _own("CaseRevised", "The outcome of a case's shot, stored with the case.", {
-        "case_id": _INT, "outcome": _OUTCOME, "result_xml": _XML}, ["case_id", "outcome"]),
+        "case_id": _INT, "outcome": _OUTCOME, "result_xml": _XML, "recovered": _RECOVERED},
+        ["case_id", "outcome"]),
         True, "a case's outcome filled in when its shot resolved"),
     Topic("/learner/trial", _own("Trial", "One of Darwin's attempts, stored beside the demonstrations.", {
         "trial_id": _INT, "state_xml": _XML, "touch_xml": _XML, "provenance": _PROVENANCE,
         "outcome": _OUTCOME, "result_xml": _XML, "retrieved": _list(_INT),
         "reused": {"type": ["integer", "null"], "description": "the case id stored as the one reused"},
-        "strategy": _STR, "level": _STR},
+        "strategy": _STR, "level": _STR, "recovered": _RECOVERED},
         ["state_xml", "touch_xml", "provenance", "outcome"]),
         True, "a Darwin shot with its outcome, the cases it reused and the strategy"),
     Topic("/learner/retrieval", _own("Retrieval", "A retrieval: the query, the k cases found and why.", {

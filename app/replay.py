@@ -43,7 +43,8 @@ class ReplayError(ValueError):
 
 def learner_metadata(learner: Learner) -> dict[str, str]:
     """The `learner` metadata of a recording: what a fresh `Learner` needs to behave the same."""
-    return {"task": learner.library.task, "strategy": learner.strategy, "k": str(learner.k),
+    return {"task": learner.library.task, "library": str(Path(learner.library.path).resolve())
+            if str(learner.library.path) != ":memory:" else "", "strategy": learner.strategy, "k": str(learner.k),
             "seed": str(learner.seed), "auto_fit": str(bool(learner.auto_fit)).lower(),
             "spec_name": learner.spec.name}
 

@@ -142,3 +142,100 @@ def test_recover_command_line_on_a_killed_log(tmp_path, capsys):
     assert main(["recover", str(path)]) == 0  # a finished file: nothing to do, says so
     assert "already finished" in capsys.readouterr().out
     assert recover(path).recovered  # recovering a finished file is harmless too
+
+
+# A teaching session on the real game, learner and SQLite library, recording as the workstation does;
+# the parent kills it at a random moment while cases are being committed.
+SESSION_CHILD = textwrap.dedent("""
+    import random, sys, threading
+    from pathlib import Path
+    import web_tablet
+    from app.recorder import Attachment, Recorder
+    from app.replay import SPEC_ATTACHMENT, learner_metadata
+    from learner.core import Learner
+    from learner.library import CaseLibrary
+    from web_tablet.level import load_level
+    from web_tablet.levels import bundled_level_paths
+    from web_tablet.tablet import Tablet
+
+    out = threading.Lock()
+
+    def say(*words):
+        with out:
+            sys.stdout.write(" ".join(map(str, words)) + "\\n")
+            sys.stdout.flush()
+
+    class Reporting(Recorder):
+        def _flush(self):
+            super()._flush()
+            say("flushed", self.messages)
+
+    spec = (Path(web_tablet.__file__).parent / "default_spec.xml").read_text()
+    learner = Learner(spec, CaseLibrary(sys.argv[2], "slingshot"), auto_fit=False)
+    rec = Reporting(sys.argv[1], session_id="killed", flush_interval_s=0.2,
+                    attachments=[Attachment(SPEC_ATTACHMENT, spec.encode(), "application/xml")],
+                    metadata={"learner": learner_metadata(learner)})
+    levels = bundled_level_paths()
+    tablet = Tablet(load_level(levels[0]))
+    rng = random.Random(int(sys.argv[3]))
+    n = 0
+    while True:
+        if tablet.game.phase in ("won", "lost"):
+            n += 1
+            tablet.load(load_level(levels[n % len(levels)]), n % len(levels))
+        state = tablet.state_packet()
+        rec.record("/tablet/state", {"xml": state})
+        start, end = tablet.screen.drag_for_launch(rng.uniform(20, 60), rng.uniform(0.6, 1.0))
+        touch, result = tablet.touch(start, end, run=True)
+        rec.record("/tablet/touch", {"source": "teacher", "xml": touch.packet})
+        cid = learner.acquire(state, touch.packet, {"source": "teacher", "level": tablet.level.name})
+        say("committed", cid)
+        case = learner.library.case(cid)
+        rec.record("/learner/case_added", {"case_id": cid, "library_size": len(learner.library),
+                                           "state_xml": state, "touch_xml": touch.packet,
+                                           "provenance": vars(case.provenance)})
+        learner.revise(cid, result)
+        o = learner.outcome(result)
+        rec.record("/learner/case_revised", {"case_id": cid, "outcome": {"score": o.score, "killed": o.killed,
+                                                                          "success": o.success}})
+""")
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_kill_9_mid_teaching_recovers_every_committed_case(tmp_path, seed):
+    from app.replay import replay, verify
+    from learner.library import CaseLibrary
+
+    path, library = tmp_path / "teach.mcap", tmp_path / "library.sqlite"
+    proc = subprocess.Popen([sys.executable, "-c", SESSION_CHILD, str(path), str(library), str(seed)],
+                            stdout=subprocess.PIPE, text=True)
+    kill_after = 3 + seed * 2  # kill right after a commit: before its case reaches the recording
+    lines = []
+    for line in proc.stdout:
+        lines.append(line.split())
+        if lines[-1] == ["committed", str(kill_after)]:
+            os.kill(proc.pid, signal.SIGKILL)
+            break
+    lines += [line.split() for line in proc.stdout]
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    flushed = max(int(w[1]) for w in lines if w[0] == "flushed")
+
+    report = recover(path)
+    assert report.recovered and report.messages >= flushed
+    got = read_log(path)
+    with CaseLibrary(library, "slingshot") as lib:
+        committed = [c.id for c in lib.cases()]
+        revised = [c.id for c in lib.cases() if c.outcome is not None]
+    assert len(committed) >= kill_after
+    in_log = [m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})]
+    assert in_log == committed  # every committed case, in order, none twice
+    assert sorted(m.payload["case_id"] for m in got.log_messages({"/learner/case_revised"})) == revised
+    from_library = [m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})
+                    if m.payload.get("recovered")]
+    assert all(i >= kill_after for i in from_library)  # what was recorded before the kill stays as recorded
+    result = replay(got)  # and the recovered log rebuilds that library exactly
+    try:
+        assert result.mismatches == [] and verify(result.library, library) == []
+    finally:
+        result.library.close()

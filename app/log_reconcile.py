@@ -1,0 +1,76 @@
+"""What the case library committed that a killed session's recording did not receive.
+
+A case is committed to SQLite on the learner thread, then announced to the recorder, which has it on
+disk a few milliseconds later; a kill -9 in between leaves a committed case (or outcome) that the
+recording never saw. Recovery closes that gap: it opens the library file named in the recording's
+`learner` metadata and returns, as recording messages marked `"recovered": true`, every case and trial
+of that task created during the session (after its start, not in its starting library, at most
+`LATE_S` after its last message) that the recording lacks, and every outcome the library holds for a
+recorded case whose revision the recording lacks.
+"""
+from __future__ import annotations
+
+import calendar
+import json
+import time
+from pathlib import Path
+
+LATE_S = 10.0  # a dead process commits nothing: later cases belong to another session
+
+
+def _start_s(recording) -> float:
+    iso = recording.metadata_dict().get("session", {}).get("start_iso", "")
+    try:
+        return calendar.timegm(time.strptime(iso, "%Y-%m-%dT%H:%M:%SZ")) - 1.0
+    except ValueError:
+        return recording.messages[0].log_time / 1e9 - 1.0 if recording.messages else 0.0
+
+
+def library_events(recording) -> tuple[list[tuple[str, int, dict]], str]:
+    """(missing messages as (topic, log time ns, payload), what was consulted); no library, no messages."""
+    meta = recording.metadata_dict().get("learner", {})
+    path, task = meta.get("library", ""), meta.get("task", "")
+    if not path or not task or not Path(path).is_file():
+        return [], f"no library file to reconcile with ({path or 'none named'})"
+    from app.replay import LIBRARY_ATTACHMENT
+    from learner.library import CaseLibrary
+
+    start_ids = {row["id"] for row in json.loads(recording.attachment(LIBRARY_ATTACHMENT) or b"[]")}
+    recorded: set[int] = set()
+    revised: set[int] = set()
+    last = recording.messages[-1].log_time if recording.messages else 0
+    for m in recording.log_messages({"/learner/case_added", "/learner/trial", "/learner/case_revised"}):
+        p = m.payload
+        if m.topic == "/learner/case_revised":
+            revised.add(p["case_id"])
+        else:
+            recorded.add(p.get("case_id", p.get("trial_id")))
+    lo, hi = _start_s(recording), last / 1e9 + LATE_S
+    library = CaseLibrary(path, task)
+    try:
+        if library.spec is None:
+            return [], f"{path}: task {task!r} has no spec there"
+        cases = library.cases(kind=None)
+    finally:
+        library.close()
+    events = []
+    size = sum(1 for c in cases if c.kind == "demonstration" and (c.id in start_ids or c.id in recorded))
+    for c in cases:
+        new = c.id not in recorded and c.id not in start_ids and lo <= c.provenance.time <= hi
+        t = max(last, int(c.provenance.time * 1e9))
+        prov = vars(c.provenance)
+        outcome = None if c.outcome is None else {"score": c.outcome.score, "killed": c.outcome.killed,
+                                                  "success": c.outcome.success, "log_score": c.outcome.log_score}
+        if new and c.kind == "demonstration":
+            size += 1
+            events.append(("/learner/case_added", t, {
+                "case_id": c.id, "library_size": size, "state_xml": c.problem_xml, "touch_xml": c.solution_xml,
+                "provenance": prov, "problem": c.problem, "solution": c.solution, "recovered": True}))
+        elif new:
+            events.append(("/learner/trial", t, {
+                "trial_id": c.id, "state_xml": c.problem_xml, "touch_xml": c.solution_xml, "provenance": prov,
+                "outcome": outcome or {"score": None}, "reused": c.reused, "recovered": True}))
+        if c.kind == "demonstration" and outcome is not None and c.id not in revised and (new or c.id in recorded):
+            events.append(("/learner/case_revised", t, {"case_id": c.id, "outcome": outcome, "recovered": True}))
+    events.sort(key=lambda e: e[1])
+    return events, f"{path} task {task!r}: {len(events)} library events the recording lacked"
