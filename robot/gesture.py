@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from robot.ik import REACH_TOL_M, choose_arm, default_model, look_at, solve_arm
+from robot.ik import REACH_TOL_M, choose_arm, default_model, look_at, look_at_many, solve_arm
 from robot.model import ARM_JOINTS, HEAD_JOINTS, SITTING_POSE, DarwinModel, check_arm
 from robot.scene import Scene, default_scene
 
@@ -23,7 +23,7 @@ PRESS_SPEED_M_S = 0.10       # mean speed of touching down and lifting off
 DWELL_START_S = 0.15         # the finger rests on the bird before pulling
 DWELL_END_S = 0.25           # and holds the pull to aim before letting go
 SPEED_FRACTION = 0.6         # plan at this fraction of each servo's velocity limit
-MIN_MOVE_S = 0.6             # shortest free move (rest <-> hover)
+MIN_MOVE_S = 0.8             # shortest free move (rest <-> hover)
 SAMPLE_DT = 0.01             # trajectory sample period (s)
 _PEAK = 1.875                # peak of d/dtau of the minimum-jerk profile
 _GEOMETRY_SAMPLES = 24
@@ -146,7 +146,8 @@ class _Builder:
         self.on += [on] * n
 
     def gaze(self, arm_q: np.ndarray) -> np.ndarray:
-        return np.array([look_at(self.model.fk(self.arm, q), self.model) for q in arm_q])
+        """Head angles looking at the fingertip of each arm configuration."""
+        return look_at_many(np.array([self.model.fk(self.arm, q) for q in arm_q]), self.model)
 
 
 def _limits(model: DarwinModel, arm: str) -> np.ndarray:
@@ -171,12 +172,8 @@ def _cartesian_phase(b: _Builder, name: str, p0, p1, speed: float, on: bool, vma
     zero-length line is a dwell of `dwell_s`."""
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     length = float(np.linalg.norm(p1 - p0))
-    if length < 1e-9:
-        T = dwell_s
-    else:
-        geo = _ik_line(b, p0, p1, np.linspace(0.0, 1.0, _GEOMETRY_SAMPLES))[0]
-        T = _duration(np.hstack([geo, b.gaze(geo)]), vmax, length / speed)
-    for _ in range(4):  # stretch until the sampled velocities respect the limits
+    T = dwell_s if length < 1e-9 else length / speed
+    for _ in range(6):  # stretch until the sampled velocities respect the limits
         n = _n_samples(T)
         arm_q, err = _ik_line(b, p0, p1, min_jerk(np.linspace(0.0, 1.0, n)))
         head_q = b.gaze(arm_q)
@@ -199,7 +196,7 @@ def _ik_line(b: _Builder, p0, p1, progress) -> tuple[np.ndarray, np.ndarray]:
     arm_q, err = [], []
     for s in progress:
         target = p0 + (p1 - p0) * s
-        r = solve_arm(target, b.arm, q, b.model)
+        r = solve_arm(target, b.arm, q, b.model, local=True)
         q = r.q
         arm_q.append(q)
         err.append(r.error_m)
@@ -231,9 +228,12 @@ def _joint_phase(b: _Builder, name: str, q1_arm, head_end, vmax, t_min: float = 
     b.add(name, arm_q, head_q, np.zeros(len(arm_q)), False, T)
 
 
-def _key_point(scene: Scene, model: DarwinModel, arm: str, name: str, uv, height: float, misses: list[Miss]):
+def _key_point(scene: Scene, model: DarwinModel, arm: str, name: str, uv, height: float, q0,
+               misses: list[Miss]):
+    """A corner of the touch in the torso frame and its IK, seeded from the previous corner so the arm
+    keeps one configuration throughout."""
     p = scene.uv_to_torso(uv[0], uv[1], height)
-    r = solve_arm(p, arm, None, model)
+    r = solve_arm(p, arm, q0, model)
     if not r.reached:
         misses.append(Miss(name, (float(uv[0]), float(uv[1])), r.error_m))
     return p, r
@@ -256,11 +256,11 @@ def plan_touch(start_uv, end_uv, scene: Scene | None = None, arm: str | None = N
         arm = _choose_touch_arm(p_start, p_end, model)
     check_arm(arm)
     misses: list[Miss] = []
-    hs, r_hs = _key_point(scene, model, arm, "hover_start", start_uv, hover_height, misses)
-    s0, _ = _key_point(scene, model, arm, "start", start_uv, 0.0, misses)
-    e0, _ = _key_point(scene, model, arm, "end", end_uv, 0.0, misses)
-    he, _ = _key_point(scene, model, arm, "hover_end", end_uv, hover_height, misses)
     rest_arm = np.array([pose[n] for n in ARM_JOINTS[arm]])
+    hs, r_hs = _key_point(scene, model, arm, "hover_start", start_uv, hover_height, rest_arm, misses)
+    s0, r_s0 = _key_point(scene, model, arm, "start", start_uv, 0.0, r_hs.q, misses)
+    e0, r_e0 = _key_point(scene, model, arm, "end", end_uv, 0.0, r_s0.q, misses)
+    he, _ = _key_point(scene, model, arm, "hover_end", end_uv, hover_height, r_e0.q, misses)
     rest_head = np.array([pose[n] for n in HEAD_JOINTS])
     vmax = _limits(model, arm)
     b = _Builder(model, arm, rest_arm, rest_head)
@@ -345,7 +345,7 @@ def _lift_off(b: _Builder, scene: Scene, tip, v_joint, u, v, height, vmax):
         path = path + np.outer(np.maximum(-depth, 0.0), n)  # never below the screen surface
         arm_q, q = [], b.arm_q[-1]
         for p in path:
-            q = solve_arm(p, arm, q, model).q
+            q = solve_arm(p, arm, q, model, local=True).q
             arm_q.append(q)
         arm_q = np.array(arm_q)
         gaze_goal = np.array(look_at(goal, model))

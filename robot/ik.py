@@ -61,11 +61,15 @@ def _seeds(arm: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A^-1 b for a 3x3 A by Cramer's rule (np.linalg.solve costs ten times more at this size)."""
-    c0, c1, c2 = A[:, 0], A[:, 1], A[:, 2]
-    x12 = np.cross(c1, c2)
-    det = c0 @ x12
-    return np.array([b @ x12, c0 @ np.cross(b, c2), c0 @ np.cross(c1, b)]) / det
+    """A^-1 b for a 3x3 A by cofactors in plain floats (numpy's per-call overhead dominates at this size)."""
+    (a11, a12, a13), (a21, a22, a23), (a31, a32, a33) = A.tolist()
+    b1, b2, b3 = b.tolist()
+    c11, c12, c13 = a22 * a33 - a23 * a32, a23 * a31 - a21 * a33, a21 * a32 - a22 * a31
+    det = a11 * c11 + a12 * c12 + a13 * c13
+    x1 = b1 * c11 + b2 * (a13 * a32 - a12 * a33) + b3 * (a12 * a23 - a13 * a22)
+    x2 = b1 * c12 + b2 * (a11 * a33 - a13 * a31) + b3 * (a13 * a21 - a11 * a23)
+    x3 = b1 * c13 + b2 * (a12 * a31 - a11 * a32) + b3 * (a11 * a22 - a12 * a21)
+    return np.array((x1 / det, x2 / det, x3 / det))
 
 
 def _dls(model: DarwinModel, arm: str, target: np.ndarray, q: np.ndarray, max_iter: int) -> tuple[np.ndarray, float]:
@@ -105,17 +109,23 @@ def _dls(model: DarwinModel, arm: str, target: np.ndarray, q: np.ndarray, max_it
     return q, err
 
 
-def solve_arm(target_xyz, arm: str, q0=None, model: DarwinModel | None = None, max_iter: int = 40) -> IKResult:
+def solve_arm(target_xyz, arm: str, q0=None, model: DarwinModel | None = None, max_iter: int = 40,
+              local: bool = False) -> IKResult:
     """Joint angles putting `arm`'s hand tip on `target_xyz` (torso frame), within the joint limits.
-    Starts from `q0` (the current arm angles) when given, otherwise from the nearest grid seeds; when the
-    target is out of reach the result is the closest point found and `error_m` says how far it is."""
+    Starts from `q0` (the current arm angles) when given, then, if that does not reach, from the nearest
+    grid seeds; `local=True` refines from `q0` only (no jump to another arm configuration, for tracking a
+    path). When the target is out of reach the result is the closest point found and `error_m` says how
+    far it is."""
     check_arm(arm)
     model = model or default_model()
     target = np.asarray(target_xyz, dtype=float).reshape(3)
+    if local and q0 is None:
+        raise ValueError("solve_arm(local=True) needs q0")
     starts = [] if q0 is None else [np.asarray(q0, dtype=float)]
-    grid, positions = _seeds(arm)
-    d = positions - target
-    starts += list(grid[np.argsort(np.einsum("ij,ij->i", d, d))[:_SEEDS_TRIED]])
+    if not local:
+        grid, positions = _seeds(arm)
+        d = positions - target
+        starts += list(grid[np.argsort(np.einsum("ij,ij->i", d, d))[:_SEEDS_TRIED]])
     best_q, best_err = None, np.inf
     same = 0
     for start in starts:
@@ -142,18 +152,24 @@ def choose_arm(target_xyz, q0: dict[str, np.ndarray] | None = None, model: Darwi
 
 def look_at(target_xyz, model: DarwinModel | None = None) -> tuple[float, float]:
     """(head_pan, head_tilt) pointing the camera's optical axis at `target_xyz` (torso frame), clipped to
-    the head's limits. Exact: the camera sits in the head's pan plane, offset `camera_up` across its
-    optical axis, so the axis is tangent to a circle of that radius around the tilt axis."""
+    the head's limits."""
+    pan, tilt = look_at_many(np.asarray(target_xyz, dtype=float).reshape(1, 3), model)[0]
+    return float(pan), float(tilt)
+
+
+def look_at_many(targets: np.ndarray, model: DarwinModel | None = None) -> np.ndarray:
+    """`look_at` for an (N, 3) array of targets; returns (N, 2) pan, tilt. Exact: the camera sits in the
+    head's pan plane, offset `camera_up` across its optical axis, so the axis is tangent to a circle of
+    that radius around the tilt axis."""
     model = model or default_model()
     g = model.head_geometry
-    x, y, z = np.asarray(target_xyz, dtype=float).reshape(3)
-    pan = float(np.arctan2(y, x))
-    r, h = float(np.hypot(x, y)), float(z - g.tilt_axis_height)
-    dist = max(np.hypot(r, h), g.camera_up * 1.0001)
-    elevation = float(np.arctan2(h, r) - np.arcsin(g.camera_up / dist))
-    tilt = g.tilt_offset + elevation
-    return (float(np.clip(pan, model.lower["head_pan"], model.upper["head_pan"])),
-            float(np.clip(tilt, model.lower["head_tilt"], model.upper["head_tilt"])))
+    t = np.asarray(targets, dtype=float).reshape(-1, 3)
+    pan = np.arctan2(t[:, 1], t[:, 0])
+    r, h = np.hypot(t[:, 0], t[:, 1]), t[:, 2] - g.tilt_axis_height
+    dist = np.maximum(np.hypot(r, h), g.camera_up * 1.0001)
+    tilt = g.tilt_offset + np.arctan2(h, r) - np.arcsin(g.camera_up / dist)
+    return np.column_stack([np.clip(pan, model.lower["head_pan"], model.upper["head_pan"]),
+                            np.clip(tilt, model.lower["head_tilt"], model.upper["head_tilt"])])
 
 
 def gaze_error_deg(pan: float, tilt: float, target_xyz, model: DarwinModel | None = None) -> float:

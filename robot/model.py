@@ -26,12 +26,13 @@ HAND_TIP_FRAME = {"right": "r_hand_tip", "left": "l_hand_tip"}
 HEAD_JOINTS = ("head_pan", "head_tilt")
 CAMERA_FRAME = "camera"
 
-# Seated at a table: thighs horizontal, shins vertical, feet flat; the right arm ready to touch with its
-# hand tip at about (0.161, -0.142, -0.093); the left arm its mirror; the head looking at the right hand.
+# Seated at the table: thighs horizontal, shins vertical, feet flat (soles 0.2487 below the torso origin);
+# arms relaxed, upper arms hanging close to the body, hands forward beside the thighs (right hand tip
+# near (0.115, -0.097, -0.093), clear of the tablet); the head looking at the tablet's screen.
 SITTING_POSE: dict[str, float] = {
-    "head_pan": -0.72, "head_tilt": -0.03,
-    "r_sho_pitch": 0.36, "r_sho_roll": -0.40, "r_el": -0.55,
-    "l_sho_pitch": -0.36, "l_sho_roll": 0.40, "l_el": 0.55,
+    "head_pan": -0.78, "head_tilt": 0.15,
+    "r_sho_pitch": -0.40, "r_sho_roll": -0.50, "r_el": 0.37,
+    "l_sho_pitch": 0.40, "l_sho_roll": 0.50, "l_el": -0.37,
     "r_hip_yaw": 0.0, "r_hip_roll": 0.0, "r_hip_pitch": -1.571, "r_knee": 1.571,
     "r_ank_pitch": 0.0, "r_ank_roll": 0.0,
     "l_hip_yaw": 0.0, "l_hip_roll": 0.0, "l_hip_pitch": 1.571, "l_knee": -1.571,

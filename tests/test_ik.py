@@ -1,0 +1,87 @@
+"""Arm IK (damped least squares within the real limits), gaze and the choice of arm."""
+import numpy as np
+import pytest
+
+from robot.ik import REACH_TOL_M, choose_arm, gaze_error_deg, look_at, solve_arm
+from robot.model import ARM_JOINTS, DarwinModel
+
+
+@pytest.fixture(scope="module")
+def model():
+    return DarwinModel()
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_round_trip_over_random_reachable_targets(model, arm):
+    rng = np.random.default_rng(11 if arm == "right" else 12)
+    chain = model.arms[arm]
+    for _ in range(300):
+        target = model.fk(arm, rng.uniform(chain.lower, chain.upper))
+        r = solve_arm(target, arm, model=model)
+        assert r.reached, (target, r.error_m)
+        assert np.linalg.norm(model.fk(arm, r.q) - target) <= REACH_TOL_M
+        assert np.all(r.q >= chain.lower) and np.all(r.q <= chain.upper)
+
+
+def test_warm_start_follows_a_line_continuously(model):
+    q = np.array([0.36, -0.40, -0.55])
+    p0 = model.fk("right", q)
+    for s in np.linspace(0, 1, 40):
+        r = solve_arm(p0 + s * np.array([0.02, -0.02, 0.03]), "right", q, model)
+        assert r.error_m < 1e-4
+        assert np.max(np.abs(r.q - q)) < 0.1  # no jump to another branch
+        q = r.q
+
+
+def test_out_of_reach_reports_the_gap(model):
+    target = np.array([0.45, -0.1, 0.0])  # the arm is 0.19 long from a shoulder at y = -0.082
+    r = solve_arm(target, "right", model=model)
+    assert not r.reached
+    shoulder = np.array([0.0, -0.082, -0.016])
+    lower_bound = np.linalg.norm(target - shoulder) - 0.215
+    assert lower_bound <= r.error_m <= lower_bound + 0.02
+    assert r.error_m == pytest.approx(np.linalg.norm(r.position - target))
+
+
+def test_mirror_targets_give_mirrored_solutions(model):
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        q = rng.uniform([0.0, -0.6, -1.0], [1.4, 0.7, 1.1])
+        p = model.fk("right", q)
+        right = solve_arm(p, "right", model=model)
+        left = solve_arm(p * (1, -1, 1), "left", model=model)
+        assert left.reached and right.reached
+        assert np.allclose(left.q, -right.q, atol=1e-3)
+
+
+def test_choose_arm_by_side(model):
+    assert choose_arm([0.15, -0.12, -0.05], model=model) == "right"
+    assert choose_arm([0.15, 0.12, -0.05], model=model) == "left"
+
+
+def test_look_at_points_the_camera_within_two_degrees(model):
+    rng = np.random.default_rng(2)
+    checked = 0
+    for _ in range(200):
+        target = rng.uniform([0.05, -0.4, -0.3], [0.8, 0.4, 0.3])
+        pan, tilt = look_at(target, model)
+        inside = model.lower["head_tilt"] < tilt < model.upper["head_tilt"]
+        if inside:
+            assert gaze_error_deg(pan, tilt, target, model) < 2.0
+            checked += 1
+    assert checked > 100
+
+
+def test_look_at_the_ready_hand_matches_the_sitting_pose_head(model):
+    pan, tilt = look_at(model.fk("right", [0.36, -0.40, -0.55]), model)
+    assert pan == pytest.approx(-0.72, abs=0.01) and tilt == pytest.approx(-0.03, abs=0.01)
+
+
+def test_look_at_clips_to_the_head_limits(model):
+    pan, tilt = look_at([-0.5, -0.01, 1.0], model)  # behind and far above
+    assert pan == model.lower["head_pan"] and tilt == model.upper["head_tilt"]
+
+
+def test_joints_dict_names_the_arm(model):
+    r = solve_arm([0.15, -0.12, -0.05], "right", model=model)
+    assert list(r.joints()) == list(ARM_JOINTS["right"])
