@@ -30,6 +30,7 @@ class MotionPlayer:
     def __init__(self, room: Room, model: DarwinModel | None = None, seed: int = 0):
         self.room = room
         self.model = model or DarwinModel()
+        self._planning_model = DarwinModel(self.model.urdf_path)  # pinocchio data is per thread
         self.behaviours = Behaviours(seed=seed, scene=room, model=self.model)
         self._joints = dict(SITTING_POSE)
         self._traj = None            # the touch or retreat trajectory being played
@@ -38,7 +39,6 @@ class MotionPlayer:
         self._fired: set[str] = set()
         self._gesture = None
         self._gesture_t = 0.0
-        self._drag_px = None
         self._motion_id = 0
 
     # ---- state ----------------------------------------------------------------------------------
@@ -66,12 +66,16 @@ class MotionPlayer:
         return float(t.t_lift - t.t_touch_down) if t is not None else 0.0
 
     # ---- commands -------------------------------------------------------------------------------
-    def touch(self, start_px, end_px) -> dict:
-        """Plan and start the drag from `start_px` to `end_px`; returns the motion (for observers)."""
-        traj = gesture.plan_touch(tablet_space.px_to_uv(start_px), tablet_space.px_to_uv(end_px),
-                                  scene=self.room, current=self._joints, model=self.model)
+    def plan(self, start_px, end_px, current: dict[str, float] | None = None):
+        """Plan the drag from `start_px` to `end_px` (a robot.gesture.TouchTrajectory). Seconds of IK at
+        worst, so the session calls it on the learner thread, with a model of that thread's own."""
+        return gesture.plan_touch(tablet_space.px_to_uv(start_px), tablet_space.px_to_uv(end_px),
+                                  scene=self.room, current=current or dict(SITTING_POSE),
+                                  model=self._planning_model)
+
+    def play_touch(self, traj, start_px, end_px) -> dict:
+        """Start a planned drag; returns the motion (for observers)."""
         self._start(traj, "touch")
-        self._drag_px = (tuple(start_px), tuple(end_px))
         return self._describe(traj, "touch", start_px, end_px, cancelled=False)
 
     def retreat(self) -> dict:

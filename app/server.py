@@ -5,6 +5,7 @@ Binds 127.0.0.1 unless `--host` asks otherwise (viser itself would listen on eve
 """
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from pathlib import Path
@@ -20,6 +21,7 @@ from app.serve_cli import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_PORT
 from app.udp import UdpLink
 
 FRAME_HZ = 30.0
+log = logging.getLogger(__name__)
 TASK = "slingshot"
 
 
@@ -52,7 +54,9 @@ class Workstation:
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, levels: list[Path] | None = None,
                  spec_path: Path | None = None, library_path: Path = DEFAULT_LIBRARY,
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
-                 udp_peer: tuple[str, int] | None = None, settings: Settings | None = None):
+                 udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
+                 time_scale: float = 1.0):
+        """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks)."""
         from learner.core import Learner
         from learner.library import CaseLibrary
         from robot.model import URDF_PATH
@@ -74,6 +78,7 @@ class Workstation:
         self.udp = None
         if udp_port is not None:
             self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1))
+        self.time_scale = time_scale
         self.frame_seconds: list[float] = []   # caller-thread time per frame, newest last (bounded)
         self._running = False
         self._thread: threading.Thread | None = None
@@ -152,7 +157,11 @@ class Workstation:
         last = next_at = time.perf_counter()
         while self._running:
             now = time.perf_counter()
-            self.frame(min(now - last, 0.1))   # a stall never fast-forwards the game
+            try:
+                self.frame(min(now - last, 0.1) * self.time_scale)   # a stall never fast-forwards the game
+            except Exception as e:  # shown in the panel; the loop (and every browser) carries on
+                log.exception("frame failed")
+                self.session.last_error = f"frame: {e}"
             last = now
             next_at += period
             delay = next_at - time.perf_counter()

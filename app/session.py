@@ -34,6 +34,7 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
 from __future__ import annotations
 
 import hashlib
+import secrets
 import math
 import threading
 import time
@@ -101,7 +102,7 @@ class History:
 
 class Session:
     def __init__(self, levels: list[Path], learner, body: MotionPlayer, settings: Settings | None = None,
-                 sample_hz: float = DEFAULT_SAMPLE_HZ, spec_text: str | None = None, clock=time.monotonic):
+                 sample_hz: float = DEFAULT_SAMPLE_HZ, spec_text: str | None = None):
         """`levels`: level files in chooser order; `learner`: a learner.core.Learner (built with
         `auto_fit=False`: the session fits on its slow lane); `body`: Darwin (app.motion)."""
         if not levels:
@@ -110,9 +111,10 @@ class Session:
         self.learner = learner
         self.body = body
         self.sample_hz = sample_hz
+        self.session_id = secrets.token_hex(4)
         self._spec_text = spec_text or learner.spec.to_xml()
         self.settings = settings or Settings()
-        self.clock = clock
+        self.now = 0.0                       # session time: the sum of every tick's dt
         self.lock = threading.RLock()
         self.events = EventBus()
         self.worker = LearnerThread()
@@ -205,18 +207,18 @@ class Session:
     def say(self, text: str, event: str = "", emotion: str = "neutral", gesture: str = "") -> None:
         if not text:
             return
-        now = self.clock()
+        now = self.now
         self._said = Said(text, now)
         self.history.conversation.append((now, "Darwin", text))
         self.revision += 1
         self.publish("/robot/behavior", {"event": event, "emotion": emotion, "speech": text, "gesture": gesture})
 
     def note(self, speaker: str, text: str) -> None:
-        self.history.conversation.append((self.clock(), speaker, text))
+        self.history.conversation.append((self.now, speaker, text))
         self.revision += 1
 
     def speech(self) -> str:
-        if self._said and self.clock() - self._said.at < SPEECH_SECONDS:
+        if self._said and self.now - self._said.at < SPEECH_SECONDS:
             return self._said.text
         return ""
 
@@ -228,7 +230,7 @@ class Session:
             if self.phase in ("thinking", "moving"):
                 self.interrupt()
             grabbed = self.phase in ("teacher", "retreating") and can_grab(self.tablet, px)
-            self.drag = Drag(tuple(px), tuple(px), self.clock(), grabbed, self._last_state_xml)
+            self.drag = Drag(tuple(px), tuple(px), time.monotonic(), grabbed, self._last_state_xml)
             self.body.watch(px)
             return grabbed
 
@@ -245,7 +247,7 @@ class Session:
             if drag is None or not drag.grabbed:
                 return None
             released = time.perf_counter()
-            result, _ = self.tablet.touch(drag.start_px, tuple(px), 0.0, self.clock() - drag.began, "teacher")
+            result, _ = self.tablet.touch(drag.start_px, tuple(px), 0.0, time.monotonic() - drag.began, "teacher")
             self._on_touch(result.packet, drag.state_xml, "teacher", released=released)
             return result.packet
 
@@ -266,8 +268,7 @@ class Session:
     def _acquire(self, state_xml: str, touch_xml: str, touch, released: float | None) -> None:
         pending = Pending("case", state_xml, touch_xml)
         self._pending[touch.seq] = pending
-        provenance = {"source": "teacher", "level": self.level_name, "attempt": touch.attempt,
-                      "mode": self.mode}
+        provenance = {"source": "teacher", "level": self.level_name, "session": self.session_id}
 
         def job():
             return self.learner.acquire(state_xml, touch_xml, provenance)
@@ -279,7 +280,7 @@ class Session:
             if released is not None:
                 self.commit_latency = finished - released
             size = self.learner.library.count("demonstration")
-            self.history.library_size.append((self.clock(), size))
+            self.history.library_size.append((self.now, size))
             self.revision += 1
             self.publish("/learner/case_added", {"case_id": case_id, "library_size": size,
                                                  "state_xml": state_xml, "touch_xml": touch_xml,
@@ -317,10 +318,15 @@ class Session:
             self.revision += 1
             turn = self._turn_started
 
+            screen, rest = self.tablet.screen, self.body.joints()
+
             def job():
                 proposal = self.learner.propose(state_xml)
                 everyone = self.learner.retrieve(state_xml, k=max(1, self.learner.library.count("demonstration")))
-                return proposal, dict(zip((int(i) for i in everyone.case_ids), map(float, everyone.distances)))
+                start_px, end_px = screen.drag_for_launch(*solution_launch(proposal.solution))
+                plan = self.body.plan(start_px, end_px, rest)
+                distances = dict(zip((int(i) for i in everyone.case_ids), map(float, everyone.distances)))
+                return proposal, distances, (plan, start_px, end_px)
 
             def done(found, error, finished):
                 if self.phase != "thinking" or self._turn_started != turn:
@@ -328,12 +334,12 @@ class Session:
                 if error is not None:
                     self.phase = "teacher"
                     return self._ask_for_help(str(error))
-                proposal, self.last_all_distances = found
-                self._on_proposal(proposal, state_xml)
+                proposal, self.last_all_distances, planned = found
+                self._on_proposal(proposal, state_xml, planned)
 
             self.worker.submit(job, done)
 
-    def _on_proposal(self, proposal, state_xml: str) -> None:
+    def _on_proposal(self, proposal, state_xml: str, planned) -> None:
         r = proposal.retrieval
         self.last_retrieval = r
         self.revision += 1
@@ -344,9 +350,8 @@ class Session:
         if self.settings.ask_for_help and r.confidence > self.settings.help_threshold:
             self.phase = "teacher"
             return self._ask_for_help(f"predicted error {r.confidence:.2f} > {self.settings.help_threshold:.2f}")
-        angle, power = solution_launch(proposal.solution)
-        start_px, end_px = self.tablet.screen.drag_for_launch(angle, power)
-        motion = self.body.touch(start_px, end_px)
+        plan, start_px, end_px = planned
+        motion = self.body.play_touch(plan, start_px, end_px)
         self._darwin_drag = (start_px, end_px, proposal, state_xml)
         self.phase = "moving"
         self.publish("/robot/motion", motion)
@@ -381,7 +386,9 @@ class Session:
 
     # ---- the 30 Hz loop -----------------------------------------------------------------------
     def tick(self, dt: float) -> None:
+        """Advance everything by `dt` seconds of session time (game, Darwin's motion, pauses)."""
         with self.lock:
+            self.now += dt
             self.worker.drain()
             self._advance_body(dt)
             for xml in self.tablet.step(dt):
@@ -400,7 +407,7 @@ class Session:
                 self._on_touch(result.packet, state_xml, "robot", proposal=proposal)
             elif what == "done" and self.phase == "retreating":
                 self.phase = "teacher"
-        now = self.clock()
+        now = self.now
         if self.body.moving or now - self._last_joint_pub >= JOINT_STATES_REST_S:
             self._last_joint_pub = now
             joints = self.body.joints()
@@ -433,7 +440,7 @@ class Session:
         self._react(result, pending.kind if pending else "teacher")
         if result.won or result.lost:
             self.phase = "over"
-            self._over_at = self.clock()
+            self._over_at = self.now
             self.event("level_over", won=result.won, score=result.score)
             return
         self.phase = "teacher"
@@ -469,7 +476,7 @@ class Session:
 
     def _record_trial(self, pending: Pending, result) -> None:
         proposal = pending.proposal
-        provenance = {"source": "robot", "level": self.level_name, "attempt": result.attempt, "mode": self.mode}
+        provenance = {"source": "robot", "level": self.level_name, "session": self.session_id}
         attempt = len(self.history.darwin_scores) + 1
         self.history.darwin_scores.append((attempt, float(result.score_gained)))
 
@@ -507,12 +514,12 @@ class Session:
         }[self.mode]
         self.resume_darwin = False
         if darwin_next:
-            self._darwin_turn_at = self.clock() + self.body.reaction_seconds()
+            self._darwin_turn_at = self.now + self.body.reaction_seconds()
         else:
             self._darwin_turn_at = None
 
     def _timers(self) -> None:
-        now = self.clock()
+        now = self.now
         if self.phase == "over" and self._over_at is not None and now - self._over_at >= LEVEL_OVER_PAUSE_S:
             if self.tablet.game.phase == "won":
                 self.next_level()
@@ -628,7 +635,7 @@ class Session:
                 self._error(f"library {action}", error)
             else:
                 self.note("learner", f"library {action}: {result}")
-                self.history.library_size.append((self.clock(), self.learner.library.count("demonstration")))
+                self.history.library_size.append((self.now, self.learner.library.count("demonstration")))
                 self.event("library", action=action, path=path or "", result=str(result))
             self.revision += 1
             if on_done:
