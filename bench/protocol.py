@@ -28,26 +28,64 @@ from bench import results as R
 from bench.learners import make_learner
 from bench.stopping import Attempt, stop_reason
 from bench.teachers import Novice, make_teacher
+from learner.retrieval import KNNRetriever
 from learner.reuse import adapt
+from robot.gesture import plan_touch
 from web_tablet.level import load_level
-from web_tablet.screen import MIN_POWER
+from web_tablet.screen import MIN_POWER, SCREEN_H, SCREEN_W
 from web_tablet.tablet import Tablet
 
 QUERY_SEED = 7_000_000  # the query states do not depend on the job's seed
 QUERY_TEACHER = Novice()  # plays the seeded shots that lead to the "a few shots in" query states
 QUERY_DEPTHS = (1, 2)  # shots into the level, alternating
 TEACHER_STREAM, HELP_STREAM = 1, 2
+REACH_BUDGET_S = 5.0  # most seconds a job spends planning Darwin's arm for his touches
+TEACHER_ROUND_CACHE = 512  # teacher rounds remembered per process (a pure function of their key)
+_TEACHER_ROUNDS: dict[tuple, list] = {}
+
+
+def drag(tablet: Tablet, angle: float, power: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The drag (start, end pixels) for a launch, the launch first brought into what the tablet takes."""
+    return tablet.screen.drag_for_launch(float(np.clip(angle, -89.9, 90.0)),
+                                         float(np.clip(power, MIN_POWER + 1e-3, 1.0)))
 
 
 def fire(tablet: Tablet, angle: float, power: float, source: str):
     """A drag on the tablet that the game reads as this launch; (touch result, shot-result packet)."""
-    angle = float(np.clip(angle, -89.9, 90.0))
-    power = float(np.clip(power, MIN_POWER + 1e-3, 1.0))
-    start, end = tablet.screen.drag_for_launch(angle, power)
+    start, end = drag(tablet, angle, power)
     touch, result = tablet.touch(start, end, source=source, run=True)
     if not touch.accepted:
         raise RuntimeError(f"the tablet refused a {source} drag for angle {angle}, power {power}: {touch.reason}")
     return touch, result
+
+
+class Reach:
+    """Darwin's arm on the tablet: each of his touches planned with `robot.gesture.plan_touch`, keeping
+    the worst fingertip gap. Planning stops (and says so) once it has cost `budget_s` in a job."""
+
+    def __init__(self, budget_s: float = REACH_BUDGET_S):
+        self.budget_s = budget_s
+        self.spent = 0.0
+        self.planned = 0
+        self.skipped = 0
+        self.worst_m = 0.0
+
+    def plan(self, start_px, end_px) -> float | None:
+        if self.spent > self.budget_s:
+            self.skipped += 1
+            return None
+        t0 = time.perf_counter()
+        plan = plan_touch((start_px[0] / SCREEN_W, start_px[1] / SCREEN_H), (end_px[0] / SCREEN_W, end_px[1] / SCREEN_H))
+        self.spent += time.perf_counter() - t0
+        self.planned += 1
+        self.worst_m = max(self.worst_m, plan.worst_error_m)
+        return plan.worst_error_m
+
+    def note(self) -> str:
+        if not self.skipped:
+            return ""
+        return (f"Touch planning was stopped after {self.planned} touches ({self.spent:.1f} s) in a job; "
+                f"{self.skipped} touches were not planned.")
 
 
 def shot_row(phase: str, level: str, tablet: Tablet, angle: float, power: float, **extra) -> dict:
@@ -68,29 +106,42 @@ class Run:
         self.names = unique_names([lv.name for lv in self.levels])
         self.result = R.JobResult(job=job)
         self.threshold = job.params.get("ask_threshold") if job.strategy == "ask" else None
+        self.reach = Reach()
 
     # ------------------------------------------------------------ teaching
 
-    def demonstrate(self, tablet: Tablet, rng, phase: str, level: str, **extra) -> None:
-        """The teacher takes the shot in front of it; Darwin acquires it as a case with its outcome."""
+    def teacher_shot(self, tablet: Tablet, rng, phase: str, level: str, **extra) -> tuple:
+        """The teacher takes the shot in front of it: (state, touch, shot-result packets, CSV row)."""
         state = tablet.state_packet()
         shot = self.teacher.choose(tablet.game, rng)
         touch, result = fire(tablet, shot.angle, shot.power, "teacher")
-        case_id = self.learner.acquire(state, touch.packet, {"source": "teacher", "level": level,
-                                                             "session": self.job.label()})
+        row = shot_row(phase, level, tablet, touch.angle, touch.power, source="teacher", kind=shot.kind, **extra)
+        return state, touch.packet, result, row
+
+    def acquire(self, state: str, touch: str, result: str, row: dict) -> None:
+        """Darwin retains a demonstration as a case, with its outcome."""
+        case_id = self.learner.acquire(state, touch, {"source": "teacher", "level": row["level"],
+                                                      "session": self.job.label()})
         self.learner.revise(case_id, result)
-        self.result.shots.append(shot_row(phase, level, tablet, touch.angle, touch.power, source="teacher",
-                                          kind=shot.kind, **extra))
+        self.result.shots.append(dict(row))
 
     def teacher_round(self, i: int, level_round: int) -> int:
-        level = self.names[i]
-        tablet = Tablet(self.levels[i], level_index=i, seed=self.job.seed)
-        rng = np.random.default_rng([self.job.seed, i, level_round, TEACHER_STREAM])
-        shots = 0
-        while tablet.game.phase == "aiming":
-            self.demonstrate(tablet, rng, "teach", level, round=level_round, shot=shots)
-            shots += 1
-        return shots
+        """The teacher plays the level from its start; returns the demonstrations given. A round depends
+        on nothing but (teacher, level, seed, round), so it is played once per process and replayed."""
+        key = (self.job.teacher, self.job.levels[i], i, self.job.seed, level_round)
+        if key not in _TEACHER_ROUNDS:
+            tablet = Tablet(self.levels[i], level_index=i, seed=self.job.seed)
+            rng = np.random.default_rng([self.job.seed, i, level_round, TEACHER_STREAM])
+            shots = []
+            while tablet.game.phase == "aiming":
+                shots.append(self.teacher_shot(tablet, rng, "teach", self.names[i], round=level_round,
+                                               shot=len(shots)))
+            if len(_TEACHER_ROUNDS) >= TEACHER_ROUND_CACHE:
+                _TEACHER_ROUNDS.pop(next(iter(_TEACHER_ROUNDS)))
+            _TEACHER_ROUNDS[key] = shots
+        for shot in _TEACHER_ROUNDS[key]:
+            self.acquire(*shot)
+        return len(_TEACHER_ROUNDS[key])
 
     def darwin_round(self, i: int, level_round: int, demos_so_far: int) -> tuple[Attempt, int]:
         """Darwin plays the level from its start; returns his attempt and the demonstrations he asked for."""
@@ -104,11 +155,12 @@ class Run:
             ask = self.threshold is not None and retrieval.confidence > self.threshold
             if ask:
                 snap = tablet.game.snapshot()
-                self.demonstrate(tablet, help_rng, "help", level, round=level_round, shot=shot)
+                self.acquire(*self.teacher_shot(tablet, help_rng, "help", level, round=level_round, shot=shot))
                 tablet.game.restore(snap)
                 asked += 1
                 retrieval = self.learner.retrieve(state)
             solution = self.solution(retrieval)
+            gap = self.reach.plan(*drag(tablet, solution["angle"], solution["power"]))
             touch, result = fire(tablet, solution["angle"], solution["power"], "robot")
             self.learner.record_trial(state, touch.packet, result, reused=retrieval.case_ids[0],
                                       provenance={"source": "robot", "level": level,
@@ -116,7 +168,8 @@ class Run:
             self.result.shots.append(shot_row("darwin", level, tablet, touch.angle, touch.power, source="robot",
                                               round=level_round, shot=shot, asked=ask,
                                               confidence=round(retrieval.confidence, 4),
-                                              demonstrations_so_far=demos_so_far + asked))
+                                              demonstrations_so_far=demos_so_far + asked,
+                                              reach_gap_mm="" if gap is None else round(gap * 1000, 2)))
             shot += 1
         return Attempt(tablet.game.score, tablet.game.phase == "won"), asked
 
@@ -147,11 +200,14 @@ class Run:
     # ------------------------------------------------------------ Table I
 
     def evaluate(self) -> None:
+        equal = self.equal_weights()
         for i, level in enumerate(self.levels):
             for q, shots in enumerate(query_shots(level, i, self.job.queries_per_level)):
                 tablet, snap, state = reach_query(level, i, shots)
+                problem = self.learner.encode_problem(state)
                 for k in self.job.ks:
                     retrieval = self.learner.retrieve(state, k)
+                    self.result.diagnostics.append(self.compare_with_equal(equal, problem, retrieval, k))
                     for reuse in self.job.reuses:
                         tablet.game.restore(snap)
                         sol = self.solution(retrieval, reuse)
@@ -163,12 +219,32 @@ class Run:
                         self.result.queries.append({"k": k, "reuse": reuse, "level": self.names[i], "query": q,
                                                     "log_score": row["log_score"]})
         self.result.weights = dict(self.learner.weights)
+        fit = self.learner.retriever.model_.fit
+        self.result.fit = {"shrinkage": float(fit.shrinkage), "fallback": bool(fit.fallback),
+                           "cases": int(fit.n_cases)}
+
+    def equal_weights(self) -> KNNRetriever:
+        """kNN on the very same library, to tell what the strategy's weighting changed."""
+        store = self.learner.library.store("demonstration")
+        return KNNRetriever(self.learner.spec, seed=self.job.seed).fit(store, self.learner.library.store("trial"))
+
+    @staticmethod
+    def compare_with_equal(equal: KNNRetriever, problem: dict, retrieval, k: int) -> dict:
+        """Whether the k retrieved cases are as near, under equal weights, as kNN's own k (so the
+        weighting changed nothing but ties), and whether a case matches the query exactly."""
+        knn = equal.query(problem, len(equal.model_.store))
+        d_equal = dict(zip(knn.case_ids, knn.distances))
+        mine = sorted(d_equal[c] for c in retrieval.case_ids)
+        return {"k": k, "same_as_knn": bool(np.allclose(mine, sorted(knn.distances[:k]), atol=1e-9)),
+                "exact_match": bool(knn.distances[0] <= 1e-9)}
 
     def scatter(self) -> None:
         """Fig. 8: every demonstration's distance to one query state under this strategy's metric, and the
         log score its solution earns when played there; the k nearest marked."""
         i = min(1, len(self.levels) - 1)
-        tablet, snap, state = reach_query(self.levels[i], i, [])
+        queries = query_shots(self.levels[i], i, 2)
+        q = len(queries) - 1  # a state a few shots in if the level has one
+        tablet, snap, state = reach_query(self.levels[i], i, queries[q])
         n = len(self.learner.retriever.model_.store)
         everything = self.learner.retrieve(state, n)
         if self.job.strategy == "random":
@@ -178,7 +254,7 @@ class Run:
             sol = store.solution_value(row)
             tablet.game.restore(snap)
             fire(tablet, sol["angle"], sol["power"], "robot")
-            self.result.scatter.append({"query": f"{self.names[i]} start", "distance": dist,
+            self.result.scatter.append({"query": f"{self.names[i]}#{q}", "distance": dist,
                                         "log_score": R.log_score(tablet.last_outcome.score_gained),
                                         "retrieved": rank < self.job.k_teach})
 
@@ -222,6 +298,21 @@ def reach_query(level, level_index: int, shots):
     return tablet, snap, tablet.state_packet()
 
 
+def oracle_reference(task: tuple[str, int, int]) -> list[dict]:
+    """The upper limit at one level's Table I query states: the oracle's shot from each, as
+    {"level", "query", "log_score"}. `task` is (level path, level index, query states per level)."""
+    path, i, n = task
+    level = load_level(path)
+    oracle = make_teacher("oracle")
+    out = []
+    for q, shots in enumerate(query_shots(level, i, n)):
+        tablet, _, _ = reach_query(level, i, shots)
+        shot = oracle.choose(tablet.game)
+        fire(tablet, shot.angle, shot.power, "teacher")
+        out.append({"level": level.name, "query": q, "log_score": R.log_score(tablet.last_outcome.score_gained)})
+    return out
+
+
 def run_job(job: R.Job) -> R.JobResult:
     """Teach, evaluate, and (if asked) compute the Fig. 8 scatter; the library lives in a temporary
     SQLite file for the job's lifetime."""
@@ -237,4 +328,15 @@ def run_job(job: R.Job) -> R.JobResult:
         finally:
             run.learner.library.close()
     run.result.seconds = time.perf_counter() - t0
+    run.result.reach_gap_mm = run.reach.worst_m * 1000 if run.reach.planned else float("nan")
+    run.result.reach_note = run.reach.note()
     return run.result
+
+
+def run_task(task):
+    """What the pool runs: a `Job`, or an oracle reference task (a tuple, see `oracle_reference`)."""
+    return run_job(task) if isinstance(task, R.Job) else oracle_reference(task)
+
+
+def task_label(task) -> str:
+    return task.label() if isinstance(task, R.Job) else f"oracle at {Path(task[0]).stem}"

@@ -15,8 +15,8 @@ from bench import results as R  # noqa: E402
 
 SHOT_COLUMNS = ("teacher", "strategy", "seed", "phase", "level", "round", "shot", "query", "k", "reuse",
                 "source", "angle", "power", "score_gained", "level_score", "won", "log_score",
-                "demonstrations_so_far", "confidence", "asked")
-PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (random)"}
+                "demonstrations_so_far", "confidence", "asked", "reach_gap_mm")
+PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (random)"}  # the paper's robots
 
 
 def fmt(ms: tuple) -> str:
@@ -71,9 +71,10 @@ def plot_learning_curves(path: Path, results: list[R.JobResult]) -> None:
         ax.set_xlabel("demonstrations on this level")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("Darwin's level score, log10(1+s)")
-    axes[0][-1].legend(fontsize=7, loc="lower right")
-    fig.suptitle("Learning curves (mean over seeds)", fontsize=10)
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=max(1, len(labels)), fontsize=8)
+    fig.suptitle("Learning curves: Darwin's attempts against demonstrations given (mean over seeds)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
@@ -153,10 +154,12 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
         k4 = 4 if 4 in sm else sorted(sm)[0]
         lines += ["", f"Spread between teaching runs at k = {k4} (mean ± sd of per-seed means): "
                   + "; ".join(f"{s} {fmt(sm[k4].get(s, (0, 0, 0)))}" for s in strategies), ""]
-    lines += ["## The teacher's own performance", "",
-              f"Mean log10(1 + score) over all its demonstrations: {fmt(teacher['teacher'])}. "
+    lines += ["## The teacher's own performance, and the upper limit", "",
+              f"The teacher's mean log10(1 + score) over all its demonstrations: {fmt(teacher['teacher'])}. "
               "Robot minus teacher, per run (k = 4, first reuse method): "
-              + "; ".join(f"{s} {fmt(v)}" for s, v in teacher["robot_minus_teacher"].items()), ""]
+              + "; ".join(f"{s} {fmt(v)}" for s, v in teacher["robot_minus_teacher"].items()) + ".", "",
+              f"The oracle (a grid search by simulation, never a participant) from the same query states: "
+              f"{fmt(meta['oracle'])}.", ""]
     lines += ["## Demonstrations needed (H2)", "",
               "| strategy | demonstrations, all levels | " + " | ".join(f"`{lv}`" for lv in meta["level_names"])
               + " | why teaching stopped (levels) |",
@@ -167,7 +170,19 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
                      + " | ".join(fmt(d["per_level"].get(lv, (0, 0, 0))) for lv in meta["level_names"])
                      + " | " + ", ".join(f"{k} {v}" for k, v in d["stops"].items()) + " |")
     lines += ["", "Demonstrations Darwin asked for (the `ask` learner) count as demonstrations.", ""]
-    lines += ["## Findings", ""] + [f"- {x}" for x in findings(t1, demos)] + [""]
+    diag = R.diagnostics_summary(results)
+    lines += ["## What the weighting changed", "",
+              "Measured on each run's own final library, over its Table I retrievals: how often the k cases "
+              "retrieved are as near under equal weights as kNN's own k (the weighting changed nothing but "
+              "ties); how often a query state has an exact match (distance 0) in the library; and the "
+              "shrinkage the final weight fit chose (cross-validated; equal weights = plain kNN).", "",
+              "| strategy | same as kNN | exact match | final fit |", "|---|---|---|---|"]
+    for s in strategies:
+        d = diag.get(s)
+        if d:
+            lines.append(f"| {PAPER_LABEL.get(s, s)} | {d['same_as_knn']:.0%} | {d['exact_match']:.0%} | "
+                         + ", ".join(f"{k} ×{v}" for k, v in sorted(d["shrinkage"].items())) + " |")
+    lines += ["", "## Findings", ""] + [f"- {x}" for x in findings(t1, demos)] + [""]
     if meta.get("reach"):
         lines += ["## Darwin's reach", "", meta["reach"], ""]
     lines += ["## Files", "", "- `shots.csv`: every shot fired (teaching, Darwin's attempts, help, Table I queries)",

@@ -43,6 +43,8 @@ class JobResult:
     queries: list[dict] = field(default_factory=list)  # Table I evaluations: k, reuse, level, query, log_score
     weights: dict[str, float] = field(default_factory=dict)  # feature -> retrieval weight after teaching
     scatter: list[dict] = field(default_factory=list)  # Fig. 8 points
+    diagnostics: list[dict] = field(default_factory=list)  # per Table I retrieval: vs kNN on this library
+    fit: dict = field(default_factory=dict)  # the final weight fit: shrinkage chosen, fallback, cases
     reach_gap_mm: float = float("nan")  # worst fingertip gap over Darwin's touches, when planned
     reach_note: str = ""
     seconds: float = 0.0
@@ -120,3 +122,20 @@ def weights_summary(results: list[JobResult]) -> dict:
         for f, w in r.weights.items():
             out.setdefault(r.job.strategy, {}).setdefault(f, []).append(w / total)
     return {s: {f: mean_sd(v) for f, v in by_f.items()} for s, by_f in out.items()}
+
+
+def diagnostics_summary(results: list[JobResult]) -> dict:
+    """Per strategy, what its weighting changed: the share of Table I retrievals whose k cases are as
+    near under equal weights as kNN's own on the same library, the share of query states with an exact
+    match in the library, and how often each shrinkage was chosen by the final weight fit."""
+    out: dict = {}
+    for r in results:
+        s = out.setdefault(r.job.strategy, {"same": [], "exact": [], "shrinkage": {}})
+        s["same"] += [d["same_as_knn"] for d in r.diagnostics]
+        s["exact"] += [d["exact_match"] for d in r.diagnostics if d["k"] == r.job.ks[0]]
+        if r.fit:
+            lam = "equal weights" if r.fit["shrinkage"] == float("inf") else f"lambda {r.fit['shrinkage']:g}"
+            s["shrinkage"][lam] = s["shrinkage"].get(lam, 0) + 1
+    return {k: {"same_as_knn": float(np.mean(v["same"])) if v["same"] else float("nan"),
+                "exact_match": float(np.mean(v["exact"])) if v["exact"] else float("nan"),
+                "shrinkage": v["shrinkage"]} for k, v in out.items()}

@@ -13,7 +13,7 @@ from bench import results as R
 from bench.learners import STRATEGIES, TUNING_NOTE, tuned_parameters
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
-from bench.protocol import run_job
+from bench.protocol import run_task, task_label
 from bench.speed import machine
 from bench.tuning import TUNING_LEVELS, check_separate, level_files
 
@@ -30,25 +30,29 @@ def make_jobs(levels: list[str], teacher: str, seeds: int, strategies: list[str]
 def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path | None = None,
         strategies: list[str] | None = None, queries: int = 4, cap: int = 8, workers: int | None = None,
         dask_address: str | None = None, tuning_levels: list[str] | None = None,
-        command: str = "", progress: bool = True) -> dict:
-    """Run the experiment and write the report into `out` (if given); return the summary."""
+        command: str = "", progress: bool = True, oracle: bool = True) -> dict:
+    """Run the experiment and write the report into `out` (if given); return the summary. `oracle`:
+    also play the oracle from every query state, as the upper limit."""
     t0 = time.perf_counter()
     strategies = list(strategies or STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
     check_separate(levels, tuning_levels)
     params = tuned_parameters(tuning_levels, teacher) if "ask" in strategies else {}
     jobs = make_jobs(levels, teacher, seeds, strategies, queries, cap, params)
-    bar = ProgressBar(len(jobs), "table1") if progress else None
-    done = run_jobs(run_job, jobs, workers=workers, dask_address=dask_address, progress=bar,
-                    label=R.Job.label)
+    oracle_tasks = [(p, i, queries) for i, p in enumerate(levels)] if oracle else []
+    bar = ProgressBar(len(jobs) + len(oracle_tasks), "table1") if progress else None
+    finished = run_jobs(run_task, oracle_tasks + jobs, workers=workers, dask_address=dask_address,
+                        progress=bar, label=task_label)
     if bar:
         bar.close()
+    oracle_scores = [q for per_level in finished[:len(oracle_tasks)] for q in per_level]
+    done = finished[len(oracle_tasks):]
     seconds = time.perf_counter() - t0
     meta = {"teacher": teacher, "seeds": seeds, "seed_list": list(range(seeds)), "command": command,
             "seconds": seconds, "machine": _machine_text(), "levels": levels,
             "level_names": list(dict.fromkeys(a for r in done for a in r.demonstrations)),
             "tuning_levels": tuning_levels, "tuning_note": TUNING_NOTE.format(**params) if params else "",
-            "queries": queries, "reach": _reach_text(done)}
+            "queries": queries, "reach": _reach_text(done), "oracle": R.mean_sd(q["log_score"] for q in oracle_scores)}
     summary = summarise(done, meta)
     if out is not None:
         from bench.report import write_report
@@ -60,6 +64,7 @@ def summarise(done: list[R.JobResult], meta: dict) -> dict:
     return {"teacher": meta["teacher"], "seeds": meta["seeds"], "seconds": round(meta["seconds"], 1),
             "levels": meta["levels"], "tuning_levels": meta["tuning_levels"],
             "table1": R.table1(done), "teacher_performance": R.teacher_summary(done),
+            "oracle_at_queries": meta["oracle"], "diagnostics": R.diagnostics_summary(done),
             "demonstrations": R.demonstrations_summary(done), "weights": R.weights_summary(done)}
 
 

@@ -47,14 +47,26 @@ def arcs(game, target, power: float = 1.0) -> list[tuple[float, float]]:
     return [(float(a), float(p)) for a, p in solutions_through(game, target, power)]
 
 
-def imagined_score(game, angle: float, power: float) -> tuple[int, int]:
-    """What the shot would gain, simulated from the current state and then undone: (score, pigs)."""
+def imagined_scores(game, shots: list[tuple[float, float]]) -> list[tuple[int, int]]:
+    """What each shot would gain from the current state, (score, pigs killed), each simulated and
+    undone: the game is left in the state it was in."""
     snap = game.snapshot()
+    out = []
     try:
-        out = game.launch(angle, power)
-        return int(out.score_gained), int(out.pigs_killed)
+        for angle, power in shots:
+            o = game.launch(angle, power)
+            out.append((int(o.score_gained), int(o.pigs_killed)))
+            game.restore(snap)
     finally:
         game.restore(snap)
+    return out
+
+
+def best_of(game, shots: list[tuple[float, float]]) -> tuple[tuple[int, int], tuple[float, float]]:
+    """The shot that would gain most (ties: the first listed), with what it would gain."""
+    scored = imagined_scores(game, shots)
+    i = max(range(len(shots)), key=lambda j: (scored[j], -j))
+    return scored[i], shots[i]
 
 
 @dataclass(frozen=True)
@@ -109,8 +121,7 @@ class Skilled:
         options = candidates(game, self.variations, self.max_pigs)
         if not options:
             return Shot(*_clip(45.0, 1.0), "explore")
-        scored = [(imagined_score(game, a, p), -i, (a, p)) for i, (a, p) in enumerate(options)]
-        angle, power = max(scored)[2]
+        angle, power = best_of(game, options)[1]
         return Shot(*_clip(angle + rng.normal(0, self.angle_sd), power + rng.normal(0, self.power_sd)), "searched")
 
 
@@ -123,13 +134,12 @@ class Oracle:
     name: str = "oracle"
 
     def choose(self, game, rng: np.random.Generator | None = None) -> Shot:
-        options = [(a, p) for a in self.angles for p in self.powers] + candidates(game)
-        best = max((imagined_score(game, a, p), -i, (a, p)) for i, (a, p) in enumerate(options))
-        a0, p0 = best[2]
-        local = [_clip(a0 + da, p0 + dp) for da in (-self.refine, 0, self.refine)
-                 for dp in (-self.refine / 50, 0, self.refine / 50)]
-        best = max([best] + [(imagined_score(game, a, p), -len(options) - i, (a, p)) for i, (a, p) in enumerate(local)])
-        return Shot(*best[2], "searched")
+        options = [(float(a), p) for a in self.angles for p in self.powers] + candidates(game)
+        gain, (a0, p0) = best_of(game, options)
+        local = [_clip(a0 + da, p0 + dp) for da in (-self.refine, 0.0, self.refine)
+                 for dp in (-self.refine / 50, 0.0, self.refine / 50) if (da, dp) != (0.0, 0.0)]
+        local_gain, local_best = best_of(game, local)
+        return Shot(*(local_best if local_gain > gain else (a0, p0)), "searched")
 
 
 TEACHERS = {"novice": Novice, "skilled": Skilled, "oracle": Oracle}
