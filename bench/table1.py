@@ -81,7 +81,8 @@ def jsonable(obj):
 
 def _machine_text() -> str:
     m = machine()
-    return f"{m['cpus']} CPUs ({m['processor']}), {m['platform']}, Python {m['python']}"
+    return (f"{m['cpus']} CPUs ({m['processor']}), {m['memory_gb']} GB, {m['platform']}, Python {m['python']}; "
+            f"load average {m['load_1min']} at the end")
 
 
 def _reach_text(done: list[R.JobResult]) -> str:
