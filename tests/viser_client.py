@@ -67,13 +67,14 @@ class ViserTestClient:
     def send(self, message: vm.Message) -> None:
         self._ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
 
-    def send_camera(self, position, look_at, width: int = 1280, height: int = 720) -> None:
+    def send_camera(self, position, look_at, up=(0.0, 0.0, 1.0), width: int = 1280, height: int = 720) -> None:
         self.camera_position = tuple(float(v) for v in position)
         self.camera_look_at = tuple(float(v) for v in look_at)
+        self.camera_sent = getattr(self, "camera_sent", 0) + 1
         self.send(vm.ViewerCameraMessage(
-            wxyz=look_at_wxyz(position, look_at), position=self.camera_position, fov=1.0,
+            wxyz=look_at_wxyz(position, look_at, up), position=self.camera_position, fov=1.0,
             near=0.01, far=100.0, image_height=height, image_width=width,
-            look_at=self.camera_look_at, up_direction=(0.0, 0.0, 1.0)))
+            look_at=self.camera_look_at, up_direction=tuple(float(v) for v in up)))
 
     def wait_for(self, predicate: Callable[[], Any], timeout: float | None = None, what: str = "") -> Any:
         """Block until `predicate()` is truthy (checked after every received frame); return its value."""
@@ -94,10 +95,16 @@ class ViserTestClient:
             for frame in self._ws:
                 messages = decode_frame(frame)
                 with self._cond:
+                    before = dict(self.camera)
                     for m in messages:
                         self._apply(m)
+                    moved = self.camera != before
                     self.received += 1
                     self._cond.notify_all()
+                if moved:  # a browser moves its camera as told and reports the new pose back
+                    self.send_camera(self.camera.get("position", self.camera_position),
+                                     self.camera.get("look_at", self.camera_look_at),
+                                     up=self.camera.get("up", (0.0, 0.0, 1.0)))
         except websockets.exceptions.ConnectionClosed:
             pass
         finally:
@@ -126,8 +133,12 @@ class ViserTestClient:
             self.scene[m["name"]]["wxyz"] = tuple(m["wxyz"])
         elif kind == "SetSceneNodeVisibilityMessage" and m["name"] in self.scene:
             self.scene[m["name"]]["visible"] = m["visible"]
-        elif kind in ("SetCameraPositionMessage", "SetCameraLookAtMessage"):
-            self.camera[kind] = tuple(m.get("position", m.get("look_at", ())))
+        elif kind == "SetCameraPositionMessage":
+            self.camera["position"] = tuple(m["position"])
+        elif kind == "SetCameraLookAtMessage":
+            self.camera["look_at"] = tuple(m["look_at"])
+        elif kind == "SetCameraUpDirectionMessage":
+            self.camera["up"] = tuple(m["position"])
 
     # -- GUI ----------------------------------------------------------------------------------------
     def find_gui(self, label: str, kind: str | None = None) -> tuple[str, dict] | None:

@@ -1,0 +1,183 @@
+"""The workstation driven over viser's websocket by tests/viser_client.py, as a browser drives it: a real
+server on a free port, the real game, learner (SQLite file), Darwin's planner and behaviours."""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from app import tablet_space
+from app.scene import SCREEN_NODE
+from app.server import Workstation
+from app.session import Settings
+from viser_client import ViserTestClient
+
+TIME_SCALE = 4.0  # the session runs four times faster than real time; every wait is on a condition
+
+
+class Events:
+    """Everything the session publishes, for waiting on."""
+
+    def __init__(self, session):
+        self.items: list[tuple[str, dict]] = []
+        self.cond = threading.Condition()
+        session.subscribe(self._on)
+
+    def _on(self, topic, payload):
+        with self.cond:
+            self.items.append((topic, payload))
+            self.cond.notify_all()
+
+    def of(self, topic, **match):
+        with self.cond:
+            return [p for t, p in self.items if t == topic and all(p.get(k) == v for k, v in match.items())]
+
+    def wait(self, topic, count=1, timeout=30.0, **match):
+        with self.cond:
+            ok = self.cond.wait_for(lambda: len(self.of(topic, **match)) >= count, timeout)
+        assert ok, f"no {count} x {topic} {match} within {timeout} s; got {[t for t, _ in self.items][-15:]}"
+        return self.of(topic, **match)
+
+
+@pytest.fixture
+def station(tmp_path):
+    ws = Workstation(port=0, library_path=tmp_path / "library.sqlite", time_scale=TIME_SCALE,
+                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
+    yield ws
+    ws.stop()
+
+
+def connect(ws: Workstation) -> ViserTestClient:
+    client = ViserTestClient(ws.port)
+    client.wait_for(lambda: client.node(SCREEN_NODE), what="the tablet screen in the scene")
+    # the server points a new browser's camera at the teacher's view; the client follows and reports back
+    client.wait_for(lambda: "look_at" in client.camera and any(
+        np.allclose(c.camera.position, client.camera["position"], atol=1e-6)
+        for c in ws.server.get_clients().values()), what="the camera round trip")
+    return client
+
+
+def wait_until(client, predicate, what, timeout=30.0):
+    return client.wait_for(predicate, timeout=timeout, what=what)
+
+
+def teacher_drag(client: ViserTestClient, ws: Workstation, pull_px=(-85.0, 40.0), steps=5, on_update=None):
+    """Drag from the bird to bird + pull on the glass, the way a pointer moves over it."""
+    pose = ws.scene.pose
+    bird = np.array(ws.session.tablet.screen.bird_px())
+    points = [tablet_space.px_to_world(pose, bird + np.array(pull_px) * i / steps, 0.0004)
+              for i in range(steps + 1)]
+    client.drag(SCREEN_NODE, points, on_update=on_update)
+
+
+def test_full_teaching_loop(station):
+    ws, s = station, station.session
+    events = Events(s)
+    with connect(ws) as client:
+        teacher_drag(client, ws)
+        touch = events.wait("/tablet/touch", source="teacher")[0]
+        assert touch["accepted"] and 0 < touch["power"] <= 1
+        case = events.wait("/learner/case_added")[0]
+        assert case["provenance"]["source"] == "teacher" and "<state" in case["state_xml"]
+        revised = events.wait("/learner/case_revised")[0]
+        assert revised["case_id"] == case["case_id"]
+        wait_until(client, lambda: client.any_markdown("**1** demonstrations"), "the library count in the panel")
+
+        wait_until(client, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", "the teacher's turn")
+        client.click("Darwin, your turn")
+        retrieval = events.wait("/learner/retrieval")[0]
+        assert retrieval["case_ids"] == [case["case_id"]]
+        motion = events.wait("/robot/motion", kind="touch")[0]
+        assert motion["touch_down_t"] < motion["lift_t"] and len(motion["times"]) == len(motion["positions"])
+        # his finger reaches the screen: the fingertip marker is shown and the band follows it
+        wait_until(client, lambda: (client.node("/fingertip") or {}).get("visible"), "Darwin's fingertip marker")
+        robot_touch = events.wait("/tablet/touch", source="robot")[0]
+        assert robot_touch["accepted"]
+        trial = events.wait("/learner/trial", timeout=60)[0]
+        assert trial["retrieved"] == [case["case_id"]] and trial["provenance"]["source"] == "robot"
+        assert s.learner.library.count("trial") == 1
+        (stored,) = s.learner.library.cases("trial")
+        assert stored.outcome is not None and stored.reused == case["case_id"]
+
+
+def test_interruption_mid_motion(station):
+    ws, s = station, station.session
+    events = Events(s)
+    with connect(ws) as client:
+        client.set_value("Level", "4. 04-mixed")  # five birds: room for three shots
+        wait_until(client, lambda: s.level_index == 3, "the level chosen in the panel")
+        teacher_drag(client, ws)
+        events.wait("/learner/case_revised", timeout=60)
+        wait_until(client, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", "the teacher's turn")
+        s.settings.turn_after_demo = True   # his turn should resume after the interrupting demonstration
+        client.click("Darwin, your turn")
+        wait_until(client, lambda: s.phase == "moving", "Darwin moving his arm")
+        teacher_drag(client, ws, pull_px=(-95.0, 20.0))
+        event = events.wait("/session/event", event="interrupted")[0]
+        assert event["details"]["phase"] == "moving"
+        retreat = events.wait("/robot/motion", kind="retreat")[0]
+        assert retreat["cancelled"]
+        assert any(p["event"] == "interrupted" for p in events.of("/robot/behavior"))
+        cases = events.wait("/learner/case_added", count=2)
+        assert cases[1]["library_size"] == 2
+        assert not events.of("/tablet/touch", source="robot"), "the interrupted drag must not reach the game"
+        # afterwards his turn comes back, as the setting asks
+        events.wait("/session/event", count=2, timeout=60, event="turn")
+
+
+def test_spec_applied_live_and_bad_spec_refused(station):
+    ws, s = station, station.session
+    events = Events(s)
+    with connect(ws) as client:
+        teacher_drag(client, ws)
+        events.wait("/learner/case_added")
+        active = s.learner.spec
+        good = s.spec_text
+
+        bad = good.replace("<problem", "<problem>\n  <oops", 1)
+        client.set_value("Feature spec", bad)
+        wait_until(client, lambda: ws.panel.spec_text.value == bad, "the edited spec on the server")
+        client.click("Apply")
+        shown = wait_until(client, lambda: client.any_markdown("The spec has errors"), "the spec errors")
+        assert "spec:" in shown and any(ch.isdigit() for ch in shown.split("spec:", 1)[1][:6])
+        line_col = shown.split("spec:", 1)[1].split(":")[:2]
+        assert all(part.strip().isdigit() for part in line_col), shown
+        assert s.learner.spec is active and s.spec_text == good
+
+        fewer = _without_feature(good, "birdsLeft")
+        client.set_value("Feature spec", fewer)
+        wait_until(client, lambda: ws.panel.spec_text.value == fewer, "the edited spec on the server")
+        client.click("Apply")
+        applied = events.wait("/learner/spec")[0]
+        assert applied["re_encoded"] >= 1 and "birdsLeft" not in applied["xml"]
+        assert "birdsLeft" not in [f.name for f in s.learner.spec.problem]
+        assert s.spec_text == fewer
+        (case,) = s.learner.library.cases("demonstration")
+        assert "birdsLeft" not in case.problem
+
+
+def _without_feature(spec: str, name: str) -> str:
+    start = spec.index(f'<feature name="{name}"')
+    end = spec.index("</feature>", start) + len("</feature>")
+    return spec[:start] + spec[end:]
+
+
+def test_two_clients_share_one_world(station):
+    ws, s = station, station.session
+    events = Events(s)
+    with connect(ws) as teacher, connect(ws) as observer:
+        assert len(ws.server.get_clients()) == 2
+        seen = observer.received
+        teacher_drag(teacher, ws)
+        events.wait("/learner/case_added")
+        wait_until(observer, lambda: observer.any_markdown("**1** demonstrations"), "the observer's panel")
+        assert observer.received > seen
+        # the observer's tablet view moves only the observer's camera
+        before = np.array(teacher.camera["position"])
+        observer.click("Tablet view")
+        wait_until(observer, lambda: not np.allclose(observer.camera["position"], before), "the observer's camera")
+        assert np.allclose(teacher.camera["position"], before)
+        normal = ws.scene.pose.normal
+        offset = np.array(observer.camera["position"]) - np.array(observer.camera["look_at"])
+        assert np.dot(offset / np.linalg.norm(offset), normal) > 0.999  # square onto the screen
