@@ -7,6 +7,7 @@ import argparse
 import sys
 
 from app import log_cli
+from app import reach as app_reach
 from app import serve_cli
 from bench import cli as bench_cli
 from learner import cli as learner_cli
@@ -22,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     tablet_cli.register(sub)
     learner_cli.register(sub)
-    robot_cli.register(sub)
+    app_reach.register(robot_cli.register(sub))
     bench_cli.register(sub, extra_speed_sections=_app_speed_sections)
     log_cli.register(sub)
     serve_cli.register(sub)

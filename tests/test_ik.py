@@ -24,13 +24,18 @@ def test_round_trip_over_random_reachable_targets(model, arm):
 
 
 def test_warm_start_follows_a_line_continuously(model):
-    q = np.array([0.36, -0.40, -0.55])
-    p0 = model.fk("right", q)
+    q = np.array([0.3, -0.3, 0.3])
+    p0, p1 = model.fk("right", q), model.fk("right", [0.6, -0.1, 0.0])
     for s in np.linspace(0, 1, 40):
-        r = solve_arm(p0 + s * np.array([0.02, -0.02, 0.03]), "right", q, model)
+        r = solve_arm(p0 + s * (p1 - p0), "right", q, model, local=True)
         assert r.error_m < 1e-4
-        assert np.max(np.abs(r.q - q)) < 0.1  # no jump to another branch
+        assert np.max(np.abs(r.q - q)) < 0.1  # no jump to another arm configuration
         q = r.q
+
+
+def test_local_solve_needs_a_start(model):
+    with pytest.raises(ValueError, match="q0"):
+        solve_arm([0.15, -0.12, -0.05], "right", model=model, local=True)
 
 
 def test_out_of_reach_reports_the_gap(model):
