@@ -1,0 +1,138 @@
+"""The session's turn-taking, driven tick by tick (no server): the real game, learner and Darwin."""
+from __future__ import annotations
+
+import pytest
+
+from app.motion import MotionPlayer
+from app.serve_cli import DEFAULT_HOST
+from app.server import default_spec_path
+from app.session import Session, Settings, pulled_bird_px
+from learner.core import Learner
+from learner.library import CaseLibrary
+from robot.scene import default_scene
+from web_tablet.levels import bundled_level_paths
+from web_tablet.screen import DRAG_RADIUS_PX
+
+DT = 1 / 30
+
+
+@pytest.fixture
+def make_session(tmp_path):
+    made = []
+
+    def make(level=3, **settings):
+        spec = default_spec_path().read_text()
+        learner = Learner(spec, CaseLibrary(tmp_path / f"lib{len(made)}.sqlite", "slingshot"), auto_fit=False)
+        s = Session(bundled_level_paths(), learner, MotionPlayer(default_scene()),
+                    settings=Settings(**settings), spec_text=spec)
+        s.load_level(level)
+        made.append(s)
+        return s
+
+    yield make
+    for s in made:
+        s.close()
+
+
+def run_until(s: Session, cond, seconds=60.0):
+    """Tick the session (in session time, not wall time) until `cond()`; the learner's jobs are waited
+    for between ticks so the outcome does not depend on the machine's speed."""
+    for _ in range(int(seconds / DT)):
+        if cond():
+            return
+        s.worker.wait_idle()
+        s.tick(DT)
+    raise AssertionError(f"not reached in {seconds} s of session time: phase {s.phase}, {s.last_error}")
+
+
+def demonstrate(s: Session, pull=(-85.0, 40.0)):
+    bx, by = s.tablet.screen.bird_px()
+    assert s.teacher_drag_start((bx, by))
+    s.teacher_drag_move((bx + pull[0] / 2, by + pull[1] / 2))
+    return s.teacher_drag_end((bx + pull[0], by + pull[1]))
+
+
+def cases(s):
+    return s.learner.library.count("demonstration")
+
+
+def test_a_demonstration_becomes_a_case_with_its_outcome(make_session):
+    s = make_session(turn_after_demo=False)
+    state_before = s._last_state_xml
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "teacher" and s.worker.wait_idle())
+    (case,) = s.learner.library.cases("demonstration")
+    assert case.problem_xml == state_before and 'source="teacher"' in case.solution_xml
+    assert case.outcome is not None and case.provenance.source == "teacher"
+
+
+def test_a_drag_away_from_the_bird_does_nothing(make_session):
+    s = make_session()
+    bx, by = s.tablet.screen.bird_px()
+    assert not s.teacher_drag_start((bx + 200, by - 200))
+    assert s.teacher_drag_end((bx + 100, by)) is None
+    assert s.phase == "teacher" and s.tablet.game.phase == "aiming"
+
+
+def test_darwin_asks_for_help_when_unsure(make_session):
+    s = make_session(turn_after_demo=False, ask_for_help=True, help_threshold=-1.0)  # never sure enough
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "teacher" and cases(s) == 1 and s.worker.wait_idle())
+    seen = []
+    s.subscribe(lambda topic, payload: seen.append((topic, payload)))
+    s.start_darwin_turn()
+    run_until(s, lambda: s.phase == "teacher")
+    s.events.flush()
+    assert s.tablet.game.attempt == 1, "he must not shoot"
+    help_events = [p for t, p in seen if t == "/session/event" and p["event"] == "help"]
+    assert help_events and "predicted error" in help_events[0]["details"]["why"]
+    assert [p["event"] for t, p in seen if t == "/robot/behavior"][-1] == "ask_help"
+
+
+def test_he_asks_for_help_with_an_empty_library(make_session):
+    s = make_session()
+    s.start_darwin_turn()
+    run_until(s, lambda: s.phase == "teacher")
+    assert s.tablet.game.attempt == 0 and s.history.conversation
+
+
+def test_together_mode_alternates(make_session):
+    s = make_session(ask_for_help=False)
+    s.set_mode("together")
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "moving", 30)          # his turn follows the teacher's shot
+    run_until(s, lambda: s.phase == "teacher", 60)         # then the teacher's again, and it stays his
+    run_until(s, lambda: s.learner.library.count("trial") == 1 and s.worker.wait_idle(), 5)
+    for _ in range(90):
+        s.tick(DT)
+    assert s.phase == "teacher" and s.tablet.game.attempt == 2
+
+
+def test_darwin_plays_alone(make_session):
+    s = make_session(ask_for_help=False)
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "teacher" and cases(s) == 1, 30)
+    s.set_mode("darwin")
+    run_until(s, lambda: s.learner.library.count("trial") >= 2, 120)
+    assert s.learner.library.count("demonstration") == 1
+    assert all(t.provenance.source == "robot" and t.outcome is not None
+               for t in s.learner.library.cases("trial")[:1])
+
+
+def test_pulled_bird_follows_the_finger_up_to_a_full_pull(make_session):
+    screen = make_session().tablet.screen
+    bx, by = screen.bird_px()
+    assert pulled_bird_px(screen, (bx - 30, by + 10)) == (bx - 30, by + 10)
+    far = pulled_bird_px(screen, (bx - 1000, by))
+    assert abs((bx - far[0]) - DRAG_RADIUS_PX) < 1e-9 and far[1] == by
+
+
+def test_unknown_mode_is_refused(make_session):
+    s = make_session()
+    with pytest.raises(ValueError, match="mode must be one of"):
+        s.set_mode("chess")
+    assert s.mode == "teach"
+
+
+def test_servers_listen_on_loopback_unless_asked():
+    assert DEFAULT_HOST == "127.0.0.1"
