@@ -45,17 +45,21 @@ class GestureMotion:
     times: np.ndarray
     poses: list[dict[str, float]]
 
+    def __post_init__(self):
+        self._names = list(self.poses[0])
+        self._values = np.array([[p[n] for n in self._names] for p in self.poses])
+
     @property
     def duration(self) -> float:
         return float(self.times[-1])
 
     def sample(self, t: float) -> dict[str, float]:
-        t = float(np.clip(t, 0.0, self.duration))
-        i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
+        t = min(max(float(t), 0.0), self.duration)
+        i = min(max(int(np.searchsorted(self.times, t, side="right")) - 1, 0), len(self.times) - 2)
         t0, t1 = self.times[i], self.times[i + 1]
-        s = float(min_jerk(np.array((t - t0) / (t1 - t0))))
-        a, b = self.poses[i], self.poses[i + 1]
-        return {n: a[n] + (b[n] - a[n]) * s for n in a}
+        s = float(min_jerk((t - t0) / (t1 - t0)))
+        a, b = self._values[i], self._values[i + 1]
+        return dict(zip(self._names, (a + (b - a) * s).tolist()))
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ _GEOMETRY_SAMPLES = 24
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:
     """Minimum-jerk progress s(tau) on [0, 1]: zero velocity and acceleration at both ends."""
-    tau = np.clip(tau, 0.0, 1.0)
+    tau = np.minimum(np.maximum(tau, 0.0), 1.0)
     return tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
 
 
@@ -315,7 +315,7 @@ def _retreat(traj: TouchTrajectory, t: float) -> TouchTrajectory:
     rest_head = traj.head_q[-1]
     tip = model.fk(arm, q_arm)
     u, v, height = scene.tablet.world_to_uv(scene.torso_to_world(tip))
-    near = height < HOVER_HEIGHT_M * 1.5 and -0.05 <= u <= 1.05 and -0.05 <= v <= 1.05
+    near = height < HOVER_HEIGHT_M - 1e-4 and 0.0 <= u <= 1.0 and 0.0 <= v <= 1.0
     touching = traj.touching(t)
     b = _Builder(model, arm, q_arm, q_head)
     if near:

@@ -102,7 +102,7 @@ def _dls(model: DarwinModel, arm: str, target: np.ndarray, q: np.ndarray, max_it
             dq *= 0.5
         else:
             break  # no descent direction left: a local minimum (out of reach) or blocked by the limits
-        if err - err_new < 1e-9 and err > REACH_TOL_M:
+        if err - err_new < 1e-6 and err > REACH_TOL_M:
             q, err = q_new, err_new
             break  # creeping along a limit far from the target
         q, J, e, err = q_new, J_new, e_new, err_new
