@@ -20,6 +20,7 @@ _DAMPING = 0.01         # DLS damping (m); J's singular values are ~0.1 m/rad aw
 _MAX_STEP = 0.35        # rad per iteration, keeps the linearisation honest far from the target
 _SEEDS_PER_JOINT = 8
 _SEEDS_TRIED = 8
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ def _dls(model: DarwinModel, arm: str, target: np.ndarray, q: np.ndarray, max_it
         if err < _CONVERGED_M:
             break
         # damping shrinks near the target (Levenberg-Marquardt style) for fast final convergence
-        lam2_eye = (_DAMPING * min(1.0, err / 0.02)) ** 2 * np.eye(3)
+        lam2_eye = (_DAMPING * min(1.0, err / 0.02)) ** 2 * _EYE3
         dq = J.T @ _solve3(J @ J.T + lam2_eye, e)
         blocked = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
         if blocked.any():  # let the free joints do the work instead of pushing into a limit

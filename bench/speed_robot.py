@@ -1,0 +1,103 @@
+"""The robot part of `teachpad bench speed`: Darwin's arm IK per target, planning a whole touch, and the
+fingertip's gap on the tablet, over the slingshot pull areas of the bundled levels (every launch
+direction, up to a full-power pull); plus what the 30 Hz view costs per frame (a trajectory sample and
+the gaze) and the retreat after an interruption."""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from bench.speed import Measurement, median_seconds
+from robot.gesture import HOVER_HEIGHT_M, plan_touch
+from robot.ik import look_at, solve_arm
+from robot.model import ARM_JOINTS, SITTING_POSE, DarwinModel
+from robot.scene import default_scene
+from web_tablet.level import load_level
+from web_tablet.levels import bundled_level_paths
+from web_tablet.screen import SCREEN_H, SCREEN_W, Screen
+
+SECTION = "robot"
+ANGLES = (-60.0, -30.0, 0.0, 20.0, 40.0, 60.0, 85.0)
+POWERS = (0.3, 0.65, 1.0)
+
+
+def _uv(px) -> tuple[float, float]:
+    return float(px[0]) / SCREEN_W, float(px[1]) / SCREEN_H
+
+
+def pull_drags() -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """(start, end) in screen coordinates (u, v) for a grid of launches on every bundled level."""
+    drags = []
+    for path in bundled_level_paths():
+        screen = Screen.from_level(load_level(path))
+        for a in ANGLES:
+            for p in POWERS:
+                start, end = screen.drag_for_launch(a, p)
+                drags.append((_uv(start), _uv(end)))
+    return drags
+
+
+def _ik_numbers(model, scene, drags) -> list[Measurement]:
+    targets = [scene.uv_to_torso(*uv, h) for d in drags for uv in d for h in (0.0, HOVER_HEIGHT_M)]
+    rest = np.array([SITTING_POSE[n] for n in ARM_JOINTS["right"]])
+    cold, warm, errors = [], [], []
+    for target in targets:
+        t0 = time.perf_counter()
+        r = solve_arm(target, "right", None, model)
+        cold.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        solve_arm(target, "right", rest, model)
+        warm.append(time.perf_counter() - t0)
+        errors.append(r.error_m)
+    m = [
+        Measurement(SECTION, f"arm IK per target, no start (median of {len(targets)} pull-area points)",
+                    statistics.median(cold) * 1e3, "ms", "<= 1 ms"),
+        Measurement(SECTION, "arm IK per target, no start (worst)", max(cold) * 1e3, "ms"),
+        Measurement(SECTION, "arm IK per target from the sitting pose (median)", statistics.median(warm) * 1e3,
+                    "ms", "<= 1 ms"),
+        Measurement(SECTION, "IK fingertip gap over the pull areas (worst)", max(errors) * 1e3, "mm", "<= 1 mm"),
+    ]
+    return m
+
+
+def _touch_numbers(model, scene, drags) -> list[Measurement]:
+    times, worst, durations = [], 0.0, []
+    trajs = []
+    for start, end in drags:
+        t0 = time.perf_counter()
+        traj = plan_touch(start, end, scene, model=model)
+        times.append(time.perf_counter() - t0)
+        worst = max(worst, traj.worst_error_m)
+        durations.append(traj.duration)
+        trajs.append(traj)
+    traj = trajs[len(trajs) // 2]
+    t_mid = 0.5 * (traj.t_touch_down + traj.t_lift)
+    return [
+        Measurement(SECTION, f"plan a whole touch trajectory (median of {len(drags)} drags)",
+                    statistics.median(times) * 1e3, "ms", "<= 30 ms"),
+        Measurement(SECTION, "plan a whole touch trajectory (worst)", max(times) * 1e3, "ms", "<= 30 ms"),
+        Measurement(SECTION, "fingertip gap on the screen while touching (worst)", worst * 1e3, "mm", "<= 1 mm",
+                    note="all bundled levels, every planned drag"),
+        Measurement(SECTION, "touch gesture duration (median)", statistics.median(durations), "s"),
+        Measurement(SECTION, "cancel mid-drag: plan the retreat", median_seconds(lambda: traj.cancel(t_mid)) * 1e3,
+                    "ms"),
+        Measurement(SECTION, "sample the trajectory (one 30 Hz frame)",
+                    median_seconds(lambda: traj.sample(t_mid), repeats=200) * 1e6, "us"),
+    ]
+
+
+def section() -> list[Measurement]:
+    model = DarwinModel()
+    scene = default_scene()
+    drags = pull_drags()
+    plan_touch(*drags[0], scene, model=model)  # warm the seed grids and caches
+    out = _ik_numbers(model, scene, drags)
+    out += _touch_numbers(model, scene, drags)
+    target = scene.uv_to_torso(0.2, 0.8)
+    out.append(Measurement(SECTION, "gaze IK (look_at) per target", median_seconds(lambda: look_at(target, model),
+                                                                                 repeats=200) * 1e6, "us"))
+    out.append(Measurement(SECTION, "arm FK (pinocchio) per call",
+                           median_seconds(lambda: model.fk("right", [0.3, -0.3, 0.2]), repeats=200) * 1e6, "us"))
+    return out
