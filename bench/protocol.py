@@ -61,7 +61,7 @@ def fire(tablet: Tablet, angle: float, power: float, source: str):
 
 class Reach:
     """Darwin's arm on the tablet: each of his touches planned with `robot.gesture.plan_touch`, keeping
-    the worst fingertip gap. Planning stops (and says so) once it has cost `budget_s` in a job."""
+    the worst fingertip gap. Planning stops (counting what it skips) once it has cost `budget_s` in a job."""
 
     def __init__(self, budget_s: float = REACH_BUDGET_S):
         self.budget_s = budget_s
@@ -81,11 +81,6 @@ class Reach:
         self.worst_m = max(self.worst_m, plan.worst_error_m)
         return plan.worst_error_m
 
-    def note(self) -> str:
-        if not self.skipped:
-            return ""
-        return (f"Touch planning was stopped after {self.planned} touches ({self.spent:.1f} s) in a job; "
-                f"{self.skipped} touches were not planned.")
 
 
 def shot_row(phase: str, level: str, tablet: Tablet, angle: float, power: float, **extra) -> dict:
@@ -329,7 +324,7 @@ def run_job(job: R.Job) -> R.JobResult:
             run.learner.library.close()
     run.result.seconds = time.perf_counter() - t0
     run.result.reach_gap_mm = run.reach.worst_m * 1000 if run.reach.planned else float("nan")
-    run.result.reach_note = run.reach.note()
+    run.result.reach_planned, run.result.reach_skipped = run.reach.planned, run.reach.skipped
     return run.result
 
 

@@ -135,7 +135,9 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
     strategies = strategies_in(results)
     lines = [f"# Table I reproduction: {meta['teacher']} teacher, {meta['seeds']} seed(s)", ""]
     lines += [f"Command: `{meta['command']}`  ", f"Wall time: {meta['seconds']:.0f} s on {meta['machine']}  ",
-              f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}", ""]
+              f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}", "",
+              "For reference, the paper (33 participants, k = 4): Robot A 4.89 ± 0.86, Robot B 3.96 ± 1.46, "
+              "Robot C 2.85 ± 0.84; demonstrations A 21.17, B 29.17, C 24.15.", ""]
     lines += ["## Levels", "", "Evaluation levels (taught in this order; Table I query states come from these):", ""]
     lines += [f"- `{p}`" for p in meta["levels"]]
     lines += ["", "Tuning levels (used only to choose the parameters listed; never evaluated here):", ""]
@@ -154,6 +156,22 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
         k4 = 4 if 4 in sm else sorted(sm)[0]
         lines += ["", f"Spread between teaching runs at k = {k4} (mean ± sd of per-seed means): "
                   + "; ".join(f"{s} {fmt(sm[k4].get(s, (0, 0, 0)))}" for s in strategies), ""]
+    paired = R.paired_differences(results)
+    others = [s for s in strategies if s != "knn"]
+    if paired:
+        lines += ["### Paired by seed: each strategy minus kNN", "",
+                  "Per seed, the strategy's mean log score minus kNN's (same teacher, same seed, so the same "
+                  "first demonstrations); mean ± sd over seeds, and in how many seeds the strategy did better.", ""]
+        for reuse, by_k in paired.items():
+            lines += [f"Reuse {reuse}:", "", "| k | " + " | ".join(PAPER_LABEL.get(s, s) for s in others) + " |",
+                      "|---|" + "---|" * len(others)]
+            for k in sorted(by_k):
+                cells = []
+                for s in others:
+                    m, sd, n, wins = by_k[k].get(s, (0, 0, 0, 0))
+                    cells.append("–" if n == 0 else f"{m:+.2f} ± {sd:.2f} ({wins}/{n})")
+                lines.append(f"| {k} | " + " | ".join(cells) + " |")
+            lines.append("")
     lines += ["## The teacher's own performance, and the upper limit", "",
               f"The teacher's mean log10(1 + score) over all its demonstrations: {fmt(teacher['teacher'])}. "
               "Robot minus teacher, per run (k = 4, first reuse method): "
@@ -182,7 +200,7 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
         if d:
             lines.append(f"| {PAPER_LABEL.get(s, s)} | {d['same_as_knn']:.0%} | {d['exact_match']:.0%} | "
                          + ", ".join(f"{k} ×{v}" for k, v in sorted(d["shrinkage"].items())) + " |")
-    lines += ["", "## Findings", ""] + [f"- {x}" for x in findings(t1, demos)] + [""]
+    lines += ["", "## Findings", ""] + [f"- {x}" for x in findings(t1, demos, diag, paired)] + [""]
     if meta.get("reach"):
         lines += ["## Darwin's reach", "", meta["reach"], ""]
     lines += ["## Files", "", "- `shots.csv`: every shot fired (teaching, Darwin's attempts, help, Table I queries)",
@@ -190,23 +208,32 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
     return "\n".join(lines)
 
 
-def findings(t1: dict, demos: dict) -> list[str]:
+def findings(t1: dict, demos: dict, diag: dict, paired: dict) -> list[str]:
     """Plain statements computed from the numbers, so the report says what came out."""
     out = []
     for reuse, by_k in t1["all"].items():
         ks = sorted(by_k)
-        if all("adaptive" in by_k[k] and "knn" in by_k[k] for k in ks):
-            wins = [k for k in ks if by_k[k]["adaptive"][0] > by_k[k]["knn"][0]]
-            gap = np.mean([by_k[k]["adaptive"][0] - by_k[k]["knn"][0] for k in ks])
-            out.append(f"{reuse}: adaptive beats kNN at k = {wins or 'none'} of {ks} "
-                       f"(mean difference {gap:+.2f} log points).")
-        if all("adaptive" in by_k[k] and "random" in by_k[k] for k in ks):
-            wins = [k for k in ks if by_k[k]["adaptive"][0] > by_k[k]["random"][0]]
-            out.append(f"{reuse}: adaptive beats random at k = {wins or 'none'} of {ks}.")
+        for other in ("knn", "random"):
+            if not all("adaptive" in by_k[k] and other in by_k[k] for k in ks):
+                continue
+            wins = [k for k in ks if by_k[k]["adaptive"][0] > by_k[k][other][0]]
+            gap = np.mean([by_k[k]["adaptive"][0] - by_k[k][other][0] for k in ks])
+            out.append(f"{reuse}: adaptive beats {other} at k = {wins or 'none'} of {ks} "
+                       f"(mean difference over k {gap:+.2f} log points).")
+    for s, d in paired.get("weighted-mean", {}).get(4, {}).items():
+        if s != "random":
+            out.append(f"weighted-mean, k = 4, paired by seed: {s} minus kNN {d[0]:+.2f} ± {d[1]:.2f}, "
+                       f"better in {d[3]} of {d[2]} seeds.")
+    if "adaptive" in diag:
+        lam = diag["adaptive"]["shrinkage"]
+        runs = sum(lam.values())
+        out.append(f"The adaptive learner's cross-validated shrinkage chose plain equal weights in "
+                   f"{lam.get('equal weights', 0)} of {runs} runs; its Table I retrievals were as near as "
+                   f"kNN's under equal weights in {diag['adaptive']['same_as_knn']:.0%} of cases.")
     if "adaptive" in demos and "knn" in demos:
         a, b = demos["adaptive"]["total"][0], demos["knn"]["total"][0]
         out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f} "
-                   f"({(b - a) / b * 100 if b else 0:+.0f}% fewer with adaptive).")
+                   f"({(b - a) / b * 100 if b else 0:+.0f}% fewer with adaptive; the paper: 38% fewer).")
     return out
 
 

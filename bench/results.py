@@ -46,7 +46,8 @@ class JobResult:
     diagnostics: list[dict] = field(default_factory=list)  # per Table I retrieval: vs kNN on this library
     fit: dict = field(default_factory=dict)  # the final weight fit: shrinkage chosen, fallback, cases
     reach_gap_mm: float = float("nan")  # worst fingertip gap over Darwin's touches, when planned
-    reach_note: str = ""
+    reach_planned: int = 0  # Darwin's touches planned with the robot's arm
+    reach_skipped: int = 0  # and not planned (the job's planning budget was spent)
     seconds: float = 0.0
 
     @property
@@ -139,3 +140,22 @@ def diagnostics_summary(results: list[JobResult]) -> dict:
     return {k: {"same_as_knn": float(np.mean(v["same"])) if v["same"] else float("nan"),
                 "exact_match": float(np.mean(v["exact"])) if v["exact"] else float("nan"),
                 "shrinkage": v["shrinkage"]} for k, v in out.items()}
+
+
+def paired_differences(results: list[JobResult], baseline: str = "knn") -> dict:
+    """{reuse: {k: {strategy: (mean, sd, n, wins)}}}: per seed, the strategy's mean log score minus the
+    baseline's (both taught by the same teacher with the same seed, so the same first demonstrations),
+    then the mean and sd over seeds and the number of seeds where the strategy did better."""
+    per: dict = {}
+    for r in results:
+        for q in r.queries:
+            per.setdefault((r.job.strategy, r.job.seed, q["reuse"], q["k"]), []).append(q["log_score"])
+    means = {key: float(np.mean(v)) for key, v in per.items()}
+    out: dict = {}
+    for (strategy, seed, reuse, k), m in means.items():
+        base = means.get((baseline, seed, reuse, k))
+        if strategy == baseline or base is None:
+            continue
+        out.setdefault(reuse, {}).setdefault(k, {}).setdefault(strategy, []).append(m - base)
+    return {reuse: {k: {s: (*mean_sd(d), int(sum(x > 0 for x in d))) for s, d in by_s.items()}
+                    for k, by_s in by_k.items()} for reuse, by_k in out.items()}

@@ -13,7 +13,7 @@ from bench import results as R
 from bench.learners import STRATEGIES, TUNING_NOTE, tuned_parameters
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
-from bench.protocol import run_task, task_label
+from bench.protocol import REACH_BUDGET_S, run_task, task_label
 from bench.speed import machine
 from bench.tuning import TUNING_LEVELS, check_separate, level_files
 
@@ -65,6 +65,7 @@ def summarise(done: list[R.JobResult], meta: dict) -> dict:
             "levels": meta["levels"], "tuning_levels": meta["tuning_levels"],
             "table1": R.table1(done), "teacher_performance": R.teacher_summary(done),
             "oracle_at_queries": meta["oracle"], "diagnostics": R.diagnostics_summary(done),
+            "paired_vs_knn": R.paired_differences(done),
             "demonstrations": R.demonstrations_summary(done), "weights": R.weights_summary(done)}
 
 
@@ -87,9 +88,15 @@ def _machine_text() -> str:
 
 def _reach_text(done: list[R.JobResult]) -> str:
     gaps = [r.reach_gap_mm for r in done if r.reach_gap_mm == r.reach_gap_mm]
-    notes = sorted({r.reach_note for r in done if r.reach_note})
-    text = f"Worst fingertip gap to the tablet over Darwin's planned touches: {max(gaps):.1f} mm." if gaps else ""
-    return " ".join([text] + notes).strip()
+    planned, skipped = sum(r.reach_planned for r in done), sum(r.reach_skipped for r in done)
+    if not planned:
+        return "No touch was planned with Darwin's arm."
+    text = (f"{planned} of Darwin's touches were planned with his arm (`robot.gesture.plan_touch`); the worst "
+            f"fingertip gap to the screen point was {max(gaps):.2f} mm.")
+    if skipped:
+        text += (f" {skipped} touches were not planned: a job stops planning once it has spent "
+                 f"{REACH_BUDGET_S:.0f} s on it.")
+    return text
 
 
 def add_parser(bsub) -> None:
