@@ -126,3 +126,14 @@ def test_bad_behaviour_files_name_the_place(tmp_path):
     bad["emotions"]["waiting"]["gestures"]["sway"][0]["wiggle"] = 1
     with pytest.raises(BehaviourError, match=r"unknown field\(s\) wiggle"):
         load_behaviours(_write(tmp_path, bad))
+
+
+def test_no_gesture_puts_a_hand_through_the_tablet(repertoire, model):
+    scene = repertoire.scene
+    for emotion, name, motion in _all_motions(repertoire):
+        for t in np.linspace(0, motion.duration, 80):
+            j = motion.sample(t)
+            for frame in ("r_hand_tip", "l_hand_tip", "r_lower_arm", "l_lower_arm"):
+                u, v, h = scene.tablet.world_to_uv(scene.torso_to_world(model.frame_pose(frame, j)[1]))
+                if -0.1 <= u <= 1.1 and -0.1 <= v <= 1.1:
+                    assert h > 0.01, (emotion, name, t, frame)
