@@ -120,6 +120,8 @@ def solve_arm(target_xyz, arm: str, q0=None, model: DarwinModel | None = None, m
     check_arm(arm)
     model = model or default_model()
     target = np.asarray(target_xyz, dtype=float).reshape(3)
+    if not np.all(np.isfinite(target)):
+        raise ValueError(f"IK target must be a finite point, got {target_xyz!r}")
     if local and q0 is None:
         raise ValueError("solve_arm(local=True) needs q0")
     starts = [] if q0 is None else [np.asarray(q0, dtype=float)]
@@ -165,6 +167,8 @@ def look_at_many(targets: np.ndarray, model: DarwinModel | None = None) -> np.nd
     model = model or default_model()
     g = model.head_geometry
     t = np.asarray(targets, dtype=float).reshape(-1, 3)
+    if not np.all(np.isfinite(t)):
+        raise ValueError("gaze target must be a finite point")
     pan = np.arctan2(t[:, 1], t[:, 0])
     r, h = np.hypot(t[:, 0], t[:, 1]), t[:, 2] - g.tilt_axis_height
     dist = np.maximum(np.hypot(r, h), g.camera_up * 1.0001)

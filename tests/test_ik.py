@@ -90,3 +90,10 @@ def test_look_at_clips_to_the_head_limits(model):
 def test_joints_dict_names_the_arm(model):
     r = solve_arm([0.15, -0.12, -0.05], "right", model=model)
     assert list(r.joints()) == list(ARM_JOINTS["right"])
+
+
+def test_non_finite_targets_are_refused(model):
+    with pytest.raises(ValueError, match="finite"):
+        solve_arm([0.1, float("nan"), 0.0], "right", model=model)
+    with pytest.raises(ValueError, match="finite"):
+        look_at([float("inf"), 0.0, 0.0], model)
