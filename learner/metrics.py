@@ -56,6 +56,7 @@ class Metric:
     types: frozenset
     params: dict = field(default_factory=dict)
     auto: Callable | None = None  # auto(values, params) -> params with the unset ones filled
+    check: Callable | None = None  # check(params) -> message when the spec's parameters cannot work
 
     def resolve(self, params: dict, values) -> dict:
         """The full parameter set: spec values, then `auto` from the library values, then defaults."""
@@ -77,7 +78,8 @@ _REGISTRY: dict[str, Metric] = {}
 
 
 def register_metric(name: str, fn: Callable, types=("float", "int"), params: dict | None = None,
-                    auto: Callable | None = None, replace: bool = False) -> Metric:
+                    auto: Callable | None = None, check: Callable | None = None,
+                    replace: bool = False) -> Metric:
     """Add a metric under `name` for the given feature types (see module doc); returns it."""
     types = frozenset(types)
     unknown = types - ALL_TYPES
@@ -85,7 +87,7 @@ def register_metric(name: str, fn: Callable, types=("float", "int"), params: dic
         raise ValueError(f"metric {name!r}: unknown feature type(s) {sorted(unknown)}; known: {sorted(ALL_TYPES)}")
     if name in _REGISTRY and not replace:
         raise ValueError(f"metric {name!r} is already registered (pass replace=True to replace it)")
-    metric = Metric(name, fn, types, dict(params or {}), auto)
+    metric = Metric(name, fn, types, dict(params or {}), auto, check)
     _REGISTRY[name] = metric
     return metric
 
@@ -240,12 +242,28 @@ def _pointset_rows(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
     return np.where((na == 0) & (nb == 0), 0.0, d).astype(np.float64)
 
 
+def _positive(name: str) -> Callable:
+    def check(params: dict):
+        if name in params and params[name] <= 0:
+            return f"{name} must be > 0, not {params[name]:g}"
+        return None
+    return check
+
+
+def _ordered_range(params: dict):
+    if "min" in params and "max" in params and params["max"] <= params["min"]:
+        return f"max ({params['max']:g}) must be greater than min ({params['min']:g})"
+    return None
+
+
 register_metric("range", range_distance, types=NUMBER_TYPES, params={"min": None, "max": None},
-                auto=robust_range)
-register_metric("circular", circular_distance, types={"int", "float"}, params={"period": 360.0})
+                auto=robust_range, check=_ordered_range)
+register_metric("circular", circular_distance, types={"int", "float"}, params={"period": 360.0},
+                check=_positive("period"))
 register_metric("equality", equality_distance, types=NUMBER_TYPES | {"string"})
 register_metric("edit", edit_distance, types={"string"})
 register_metric("hamming", hamming_distance, types=VECTOR_NUMBER_TYPES | {"vector:string"})
 register_metric("euclidean", euclidean_distance, types={"vector:int", "vector:float"},
-                params={"scale": None}, auto=vector_spread)
-register_metric("pointset", pointset_distance, types={"pointset"}, params={"scale": REQUIRED})
+                params={"scale": None}, auto=vector_spread, check=_positive("scale"))
+register_metric("pointset", pointset_distance, types={"pointset"}, params={"scale": REQUIRED},
+                check=_positive("scale"))

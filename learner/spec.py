@@ -308,6 +308,10 @@ def _metric_params(me, type_key, where, loc, problems) -> tuple:
             problems.append(loc.problem(me, f"{where}: metric parameter {attr}={value!r} is not a finite number", attr))
             continue
         params.append((attr, number))
+    if metric.check is not None and len(params) == len(me.attrib) - 1:
+        message = metric.check(dict(params))
+        if message:
+            problems.append(loc.problem(me, f"{where}: metric {name!r}: {message}"))
     given = set(me.attrib) - {"name"}  # a bad value is reported once, above, not also as missing
     for p, default in metric.params.items():
         if default is metrics.REQUIRED and p not in given:

@@ -103,6 +103,14 @@ def test_non_numeric_metric_parameter():
     assert err.startswith(f"s.xml:{pos(text, 'max=')}: ") and "max='lots' is not a finite number" in err
 
 
+def test_metric_parameters_that_cannot_work():
+    text = SMALL_SPEC.replace('min="0" max="100"', 'min="100" max="0"')
+    (err,) = errors_of(text)
+    assert err.startswith(f"s.xml:{pos(text, '<metric name=')}: ") and "max (0) must be greater than min (100)" in err
+    text = SMALL_SPEC.replace('scale="3"', 'scale="0"')
+    assert "scale must be > 0" in errors_of(text)[0]
+
+
 def test_xpath_that_does_not_compile_points_at_extract():
     text = SMALL_SPEC.replace("number(/state/@score)", "number(/state/@score")
     (err,) = errors_of(text)
