@@ -193,6 +193,8 @@ class CaseLibrary:
         prov = Provenance.of(provenance)
         with self._lock:  # encoded, stored and appended under one spec, even beside a re-encode
             problem, solution = self.encode(problem_packet, solution_packet)
+            if reused is not None and self._stores["demonstration"].row_of(reused) is None:
+                raise LibraryError(f"a trial reuses demonstration {reused}, which task {self.task!r} does not have")
             with self._transaction():
                 cid = self._insert(kind, problem_packet, solution_packet, problem, solution, outcome, prov, reused)
             self._stores[kind].append(cid, problem, solution, outcome, reused)

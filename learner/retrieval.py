@@ -39,6 +39,8 @@ class Retrieval:
     confidence: float           # g-hat: predicted error (solution distance) of the solution reused
     strategy: str
     rows: np.ndarray            # rows in the store (internal)
+    agreement: float = 1.0      # 1 - mean solution distance among the k retrieved (the better signal
+                                # of doubt for discrete solutions, where g-hat is weak)
 
 
 class FeatureSpace:
@@ -79,6 +81,14 @@ class FeatureSpace:
             col = store.solution[f.name]
             total = total + share * col.distance(m, self.solution_params[f.name], rows_a, col, rows_b)
         return np.asarray(total, float)
+
+
+def agreement(space: FeatureSpace, store: CaseStore, rows) -> float:
+    """1 - the mean solution distance over the pairs of retrieved cases (1 for a single case)."""
+    if len(rows) < 2:
+        return 1.0
+    i, j = np.triu_indices(len(rows), 1)
+    return float(1.0 - np.mean(space.solution_distances(store, np.asarray(rows)[i], np.asarray(rows)[j])))
 
 
 def query_columns(spec, problem: dict) -> dict:
@@ -187,7 +197,8 @@ class Retriever(abc.ABC):
         ids = store.ids
         return Retrieval(case_ids=tuple(int(ids[r]) for r in rows), distances=tuple(map(float, s)),
                          feature_distances=d, weights=dict(zip(self.spec.problem_names, map(float, w))),
-                         confidence=confidence, strategy=self.strategy, rows=rows)
+                         confidence=confidence, strategy=self.strategy, rows=rows,
+                         agreement=agreement(model.space, store, rows))
 
     def _select(self, model, qcols, n, k):
         per_feature = model.space.query_feature_distances(qcols, model.store, slice(0, n))

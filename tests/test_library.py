@@ -146,6 +146,11 @@ def test_trials_are_kept_beside_demonstrations(lib):
     assert t.id == trial and t.reused == demo and t.provenance.source == "robot"
     assert t.outcome == Outcome(500, 1, False)
     assert list(lib.store("trial").reused) == [demo]
+    with pytest.raises(LibraryError, match="reuses demonstration 999"):
+        lib.add_trial(toy_state(2), toy_touch(12), reused=999)
+    with pytest.raises(LibraryError, match=f"reuses demonstration {trial}"):  # a trial is not a demonstration
+        lib.add_trial(toy_state(2), toy_touch(12), reused=trial)
+    assert lib.count("trial") == 1
 
 
 def test_revise_records_the_outcome(tmp_path, lib):

@@ -118,6 +118,16 @@ def test_cases_added_after_fit_are_retrieved_at_once():
     assert r.query({"score": 77, "pigs": [(8.5, 8.5), (0.1, 0.1)]}).case_ids == (cid,)
 
 
+def test_agreement_of_the_retrieved_solutions():
+    same = library([(10, [(1, 1)], 30.0), (11, [(1, 1)], 30.0), (90, [(8, 8)], -60.0)])
+    knn = KNNRetriever(SPEC, k=2).fit(same.store())
+    assert knn.query({"score": 10, "pigs": [(1, 1)]}).agreement == 1.0      # both say 30 degrees
+    apart = library([(10, [(1, 1)], 90.0), (11, [(1, 1)], -90.0)])
+    knn = KNNRetriever(SPEC, k=2).fit(apart.store())
+    assert knn.query({"score": 10, "pigs": [(1, 1)]}).agreement == 0.0      # opposite directions
+    assert knn.query({"score": 10, "pigs": [(1, 1)]}, 1).agreement == 1.0
+
+
 def test_make_retriever_by_name():
     assert isinstance(make_retriever(SPEC), AdaptiveRetriever)  # the spec's strategy
     assert isinstance(make_retriever(SPEC, "random"), RandomRetriever)
