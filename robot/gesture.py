@@ -172,16 +172,26 @@ def _cartesian_phase(b: _Builder, name: str, p0, p1, speed: float, on: bool, vma
     zero-length line is a dwell of `dwell_s`."""
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     length = float(np.linalg.norm(p1 - p0))
-    T = dwell_s if length < 1e-9 else length / speed
-    for _ in range(6):  # stretch until the sampled velocities respect the limits
-        n = _n_samples(T)
+
+    def build(T, n):
         arm_q, err = _ik_line(b, p0, p1, min_jerk(np.linspace(0.0, 1.0, n)))
-        head_q = b.gaze(arm_q)
-        ratio = _speed_ratio(np.hstack([arm_q, head_q]), T, vmax)
+        return arm_q, b.gaze(arm_q), err
+
+    arm_q, head_q, err, T = _timed(build, dwell_s if length < 1e-9 else length / speed, vmax)
+    b.add(name, arm_q, head_q, err, on, T)
+
+
+def _timed(build, T: float, vmax: np.ndarray, limit: float = 1.0):
+    """Sample a phase with `build(T, n) -> (arm_q, head_q, extra)` and lengthen T until no joint is faster
+    than `limit * vmax`. When the last try is still too fast its samples are kept and only retimed
+    (slower), so the result always respects the limits."""
+    for _ in range(6):
+        arm_q, head_q, extra = build(T, _n_samples(T))
+        ratio = _speed_ratio(np.hstack([arm_q, head_q]), T, vmax) / limit
         if ratio <= 1.0:
             break
         T *= ratio * 1.02
-    b.add(name, arm_q, head_q, err, on, T)
+    return arm_q, head_q, extra, T
 
 
 def _speed_ratio(x: np.ndarray, T: float, vmax: np.ndarray) -> float:
@@ -218,13 +228,8 @@ def _joint_phase(b: _Builder, name: str, q1_arm, head_end, vmax, t_min: float = 
         return arm_q, head_q
 
     geo = np.hstack(path(np.linspace(0.0, 1.0, _GEOMETRY_SAMPLES)))
-    T = _duration(geo, vmax, t_min)
-    for _ in range(4):
-        arm_q, head_q = path(min_jerk(np.linspace(0.0, 1.0, _n_samples(T))))
-        ratio = _speed_ratio(np.hstack([arm_q, head_q]), T, vmax)
-        if ratio <= 1.0:
-            break
-        T *= ratio * 1.02
+    arm_q, head_q, _, T = _timed(lambda T, n: (*path(min_jerk(np.linspace(0.0, 1.0, n))), None),
+                                 _duration(geo, vmax, t_min), vmax)
     b.add(name, arm_q, head_q, np.zeros(len(arm_q)), False, T)
 
 
@@ -335,38 +340,36 @@ def _lift_off(b: _Builder, scene: Scene, tip, v_joint, u, v, height, vmax):
     model, arm = b.model, b.arm
     _, J = model.arm_jacobian(arm, b.arm_q[-1])
     v_tip = J @ v_joint[:3]
-    n = scene.normal_in_torso()
+    n_out = scene.normal_in_torso()
     goal = scene.uv_to_torso(u, v, HOVER_HEIGHT_M)
-    T = RETREAT_S
-    for _ in range(4):
-        ts = np.linspace(0.0, T, _n_samples(T))
+    surface = scene.uv_to_torso(u, v)
+    gaze_goal = np.array(look_at(goal, model))
+
+    def build(T, n):
+        ts = np.linspace(0.0, T, n)
         path = hermite5(tip, v_tip, goal, T, ts)
-        depth = (path - scene.uv_to_torso(u, v)) @ n
-        path = path + np.outer(np.maximum(-depth, 0.0), n)  # never below the screen surface
+        depth = (path - surface) @ n_out
+        path = path + np.outer(np.maximum(-depth, 0.0), n_out)  # never below the screen surface
         arm_q, q = [], b.arm_q[-1]
         for p in path:
             q = solve_arm(p, arm, q, model, local=True).q
             arm_q.append(q)
-        arm_q = np.array(arm_q)
-        gaze_goal = np.array(look_at(goal, model))
-        head_q = hermite5(b.head_q[-1], v_joint[3:], gaze_goal, T, ts)
-        ratio = _speed_ratio(np.hstack([arm_q, head_q]), T, vmax)
-        if ratio <= 1.0 / SPEED_FRACTION:  # a retreat may use the servos' full speed
-            break
-        T *= ratio * SPEED_FRACTION * 1.02
-    b.add("lift_off", arm_q, head_q, np.zeros(len(ts)), False, T)
+        return np.array(arm_q), hermite5(b.head_q[-1], v_joint[3:], gaze_goal, T, ts), None
+
+    # a retreat may use the servos' full speed
+    arm_q, head_q, _, T = _timed(build, RETREAT_S, vmax, limit=1.0 / SPEED_FRACTION)
+    b.add("lift_off", arm_q, head_q, np.zeros(len(arm_q)), False, T)
 
 
 def _hermite_phase(b: _Builder, name: str, x0, v0, x1, vmax):
     """Joint-space quintic from the current position and velocity to rest."""
-    T = _duration(np.linspace(x0, x1, _GEOMETRY_SAMPLES), vmax, MIN_MOVE_S)
     lo = np.array([b.model.lower[j] for j in ARM_JOINTS[b.arm] + HEAD_JOINTS])
     hi = np.array([b.model.upper[j] for j in ARM_JOINTS[b.arm] + HEAD_JOINTS])
-    for _ in range(4):
-        ts = np.linspace(0.0, T, _n_samples(T))
-        x = np.clip(hermite5(x0, v0, x1, T, ts), lo, hi)
-        ratio = _speed_ratio(x, T, vmax)
-        if ratio <= 1.0 / SPEED_FRACTION:
-            break
-        T *= ratio * SPEED_FRACTION * 1.02
-    b.add(name, x[:, :3], x[:, 3:], np.zeros(len(ts)), False, T)
+
+    def build(T, n):
+        x = np.clip(hermite5(x0, v0, x1, T, np.linspace(0.0, T, n)), lo, hi)
+        return x[:, :3], x[:, 3:], None
+
+    T0 = _duration(np.linspace(x0, x1, _GEOMETRY_SAMPLES), vmax, MIN_MOVE_S)
+    arm_q, head_q, _, T = _timed(build, T0, vmax, limit=1.0 / SPEED_FRACTION)
+    b.add(name, arm_q, head_q, np.zeros(len(arm_q)), False, T)
