@@ -70,6 +70,19 @@ def test_collapse_falls_back_to_equal_weights():
     assert fit.fallback or fit.shrinkage == math.inf
 
 
+def test_collapsed_fit_without_shrinkage_is_flagged_and_uses_equal_weights():
+    from learner.weights import WeightLearner
+
+    rng = np.random.default_rng(4)
+    K, n = 4, 40
+    D = rng.uniform(0, 1, (K, n, n)).astype(np.float32)
+    Y = np.zeros((n, n), np.float32)  # every solution the same: the best fit is w = 0
+    rows = np.arange(n)
+    fit = WeightLearner([True] * K, [0.0] * K, lambdas=(0.0,)).fit(D, Y, rows, rows)
+    assert fit.fallback and fit.shrinkage == 0.0
+    np.testing.assert_array_equal(fit.weights, np.ones(K))
+
+
 def test_fixed_weights_are_kept():
     rng = np.random.default_rng(1)
     text = synthetic_spec(8).replace('<feature name="x7" type="float">', '<feature name="x7" type="float" weight="2.5">')
