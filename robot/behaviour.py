@@ -284,13 +284,36 @@ def event_for_shot(who: str, won: bool, lost: bool, pigs_killed: int, score_gain
     return "robot_succeeded" if succeeded else "robot_failed"
 
 
+class _Pairing:
+    """The session asks for a reaction's speech and its gesture in two calls; the second call for an
+    event returns the other half of the reaction the first one drew, so line and gesture match."""
+
+    def __init__(self):
+        self._open: dict[str, tuple[Behaviour, str]] = {}   # event -> (reaction, the half still owed)
+
+    def take(self, event: str, half: str, current) -> Behaviour:
+        owed = self._open.pop(event, None)
+        if owed is not None and owed[1] == half:
+            b = owed[0]
+            if half == "gesture":  # start the gesture from where Darwin is now
+                b = Behaviour(b.event, b.emotion, b.speech, b.gesture, _default().motion(b.emotion, b.gesture, current))
+            return b
+        b = _default().react(event, current)
+        self._open[event] = (b, "speech" if half == "gesture" else "gesture")
+        return b
+
+
+_pairing = _Pairing()
+
+
 def react(event: str, current: dict[str, float] | None = None) -> Behaviour:
-    return _default().react(event, current)
+    """A whole reaction (emotion, speech, gesture); a following `gesture_for(event)` plays its gesture."""
+    return _pairing.take(event, "speech", current)
 
 
 def gesture_for(event: str, current: dict[str, float] | None = None) -> GestureMotion:
-    return react(event, current).motion
+    return _pairing.take(event, "gesture", current).motion
 
 
 def speech_for(event: str) -> str:
-    return react(event).speech
+    return _pairing.take(event, "speech", None).speech

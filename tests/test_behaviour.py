@@ -137,3 +137,18 @@ def test_no_gesture_puts_a_hand_through_the_tablet(repertoire, model):
                 u, v, h = scene.tablet.world_to_uv(scene.torso_to_world(model.frame_pose(frame, j)[1]))
                 if -0.1 <= u <= 1.1 and -0.1 <= v <= 1.1:
                     assert h > 0.01, (emotion, name, t, frame)
+
+
+def test_speech_and_gesture_asked_separately_belong_to_one_reaction():
+    from robot import behaviour
+
+    for _ in range(6):
+        line = behaviour.speech_for("teacher_idle")
+        motion = behaviour.gesture_for("teacher_idle")
+        group = next(e for e in EMOTIONS if line in behaviour._default().data.emotions[e].speech)
+        assert motion.name in behaviour._default().data.emotions[group].gestures
+    r = behaviour.react("robot_succeeded")
+    assert behaviour.gesture_for("robot_succeeded").name == r.gesture
+    current = dict(SITTING_POSE, head_pan=0.4)
+    behaviour.speech_for("interrupted")
+    assert behaviour.gesture_for("interrupted", current).sample(0.0)["head_pan"] == pytest.approx(0.4)
