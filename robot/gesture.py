@@ -167,9 +167,9 @@ def _n_samples(T: float) -> int:
     return max(2, int(np.ceil(T / SAMPLE_DT)) + 1)
 
 
-def _cartesian_phase(b: _Builder, name: str, p0, p1, speed: float, on: bool, vmax, dwell_s: float = 0.0):
-    """A straight fingertip line p0 -> p1 (torso frame), IK at every sample, head on the fingertip; a
-    zero-length line is a dwell of `dwell_s`."""
+def _cartesian_phase(b: _Builder, name: str, p0, p1, speed: float, on: bool, vmax):
+    """A straight fingertip line p0 -> p1 (torso frame) at mean `speed`, IK at every sample, head on the
+    fingertip."""
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     length = float(np.linalg.norm(p1 - p0))
 
@@ -177,7 +177,7 @@ def _cartesian_phase(b: _Builder, name: str, p0, p1, speed: float, on: bool, vma
         arm_q, err = _ik_line(b, p0, p1, min_jerk(np.linspace(0.0, 1.0, n)))
         return arm_q, b.gaze(arm_q), err
 
-    arm_q, head_q, err, T = _timed(build, dwell_s if length < 1e-9 else length / speed, vmax)
+    arm_q, head_q, err, T = _timed(build, max(length / speed, SAMPLE_DT), vmax)
     b.add(name, arm_q, head_q, err, on, T)
 
 
@@ -272,7 +272,7 @@ def plan_touch(start_uv, end_uv, scene: Scene | None = None, arm: str | None = N
     _joint_phase(b, "approach", r_hs.q, None, vmax)
     _cartesian_phase(b, "touch_down", hs, s0, PRESS_SPEED_M_S, False, vmax)
     t_down = b.t
-    _cartesian_phase(b, "hold_start", s0, s0, drag_speed, True, vmax, dwell_s=DWELL_START_S)
+    _hold(b, "hold_start", DWELL_START_S)
     _cartesian_phase(b, "drag", s0, e0, drag_speed, True, vmax)
     _hold(b, "hold_end", DWELL_END_S)
     t_lift = b.t
@@ -292,6 +292,7 @@ def _contact_mask(times, t_down, t_lift) -> np.ndarray:
 
 
 def _hold(b: _Builder, name: str, T: float):
+    """The finger rests where it is for T seconds."""
     n = _n_samples(T)
     b.add(name, np.repeat(b.arm_q[-1][None], n, 0), np.repeat(b.head_q[-1][None], n, 0),
           np.full(n, b.err[-1]), True, T)
