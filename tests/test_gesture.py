@@ -169,3 +169,4 @@ def test_random_pulls_in_the_slingshot_area_stay_within_limits(scene, model):
         assert all(model.limit_violations(j) == [] for j in samples)
         q = np.array([[j[n] for n in names] for j in samples])
         assert np.all(np.abs(np.diff(q, axis=0)) / 0.005 <= vmax + 1e-9)
+        assert min(_uvh(scene, model, traj, j)[2] for j in samples[::4]) > -1e-3  # never through the glass
