@@ -101,16 +101,11 @@ class CaseLibrary:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         self._db = sqlite3.connect(str(path), check_same_thread=False, isolation_level=None)
         self._lock = threading.RLock()
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=FULL")
-        self._db.execute("PRAGMA foreign_keys=ON")
-        self._db.execute("PRAGMA busy_timeout=5000")
-        with self._transaction():
-            for statement in _SCHEMA.split(";"):
-                if statement.strip():
-                    self._db.execute(statement)
-            self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
-            self._db.execute("INSERT OR IGNORE INTO task (name, created) VALUES (?, ?)", (task, time.time()))
+        try:
+            self._open_schema(task)
+        except sqlite3.DatabaseError as e:
+            self._db.close()
+            raise LibraryError(f"{self.path}: not a case library ({e})") from None
         self._task_id = self._db.execute("SELECT id FROM task WHERE name=?", (task,)).fetchone()[0]
         self.spec: Spec | None = None
         self._spec_id: int | None = None
@@ -123,6 +118,21 @@ class CaseLibrary:
             self._load()
 
     # ------------------------------------------------------------ plumbing
+
+    def _open_schema(self, task: str) -> None:
+        version = self._db.execute("PRAGMA user_version").fetchone()[0]
+        if version > SCHEMA_VERSION:
+            raise sqlite3.DatabaseError(f"schema version {version} is newer than this teachpad's {SCHEMA_VERSION}")
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=FULL")
+        self._db.execute("PRAGMA foreign_keys=ON")
+        self._db.execute("PRAGMA busy_timeout=5000")
+        with self._transaction():
+            for statement in _SCHEMA.split(";"):
+                if statement.strip():
+                    self._db.execute(statement)
+            self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            self._db.execute("INSERT OR IGNORE INTO task (name, created) VALUES (?, ?)", (task, time.time()))
 
     def _transaction(self):
         library = self

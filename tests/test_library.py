@@ -61,6 +61,19 @@ def test_bad_packet_stores_nothing(lib):
     assert len(lib) == 0 and lib.cases() == []
 
 
+def test_a_file_that_is_not_a_library_is_refused_unchanged(tmp_path):
+    junk = tmp_path / "notes.sqlite"
+    junk.write_bytes(b"these are my notes, not a database" * 100)
+    with pytest.raises(LibraryError, match=f"{junk}: not a case library"):
+        CaseLibrary(junk, "toy")
+    assert junk.read_bytes() == b"these are my notes, not a database" * 100
+    newer = tmp_path / "newer.sqlite"
+    with sqlite3.connect(newer) as raw:
+        raw.execute("PRAGMA user_version=99")
+    with pytest.raises(LibraryError, match="schema version 99 is newer"):
+        CaseLibrary(newer, "toy")
+
+
 def test_library_without_spec_refuses_cases(tmp_path):
     with CaseLibrary(tmp_path / "empty.sqlite", "toy") as library:
         with pytest.raises(LibraryError, match="no feature spec"):
