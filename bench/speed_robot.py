@@ -88,6 +88,17 @@ def _touch_numbers(model, scene, drags) -> list[Measurement]:
     ]
 
 
+def reachable_screen_cm2(model, scene, n_u: int = 32, n_v: int = 24) -> float:
+    """Screen area the right hand reaches (touch and hover both within the IK tolerance)."""
+    hits = 0
+    for u in (np.arange(n_u) + 0.5) / n_u:
+        for v in (np.arange(n_v) + 0.5) / n_v:
+            r = solve_arm(scene.uv_to_torso(u, v), "right", None, model)
+            hits += r.reached and solve_arm(scene.uv_to_torso(u, v, HOVER_HEIGHT_M), "right", r.q, model).reached
+    w, h = scene.tablet.screen_size
+    return hits / (n_u * n_v) * w * h * 1e4
+
+
 def section() -> list[Measurement]:
     model = DarwinModel()
     scene = default_scene()
@@ -98,6 +109,9 @@ def section() -> list[Measurement]:
     target = scene.uv_to_torso(0.2, 0.8)
     out.append(Measurement(SECTION, "gaze IK (look_at) per target", median_seconds(lambda: look_at(target, model),
                                                                                  repeats=200) * 1e6, "us"))
+    out.append(Measurement(SECTION, "screen area the right hand reaches", reachable_screen_cm2(model, scene), "cm2",
+                           note=f"of {scene.tablet.screen_size[0] * scene.tablet.screen_size[1] * 1e4:.0f} cm2; "
+                                "the pull areas lie inside it"))
     out.append(Measurement(SECTION, "arm FK (pinocchio) per call",
                            median_seconds(lambda: model.fk("right", [0.3, -0.3, 0.2]), repeats=200) * 1e6, "us"))
     return out

@@ -177,7 +177,10 @@ def _cartesian_phase(b: _Builder, name: str, p0, p1, speed: float, on: bool, vma
         arm_q, err = _ik_line(b, p0, p1, min_jerk(np.linspace(0.0, 1.0, n)))
         return arm_q, b.gaze(arm_q), err
 
-    arm_q, head_q, err, T = _timed(build, max(length / speed, SAMPLE_DT), vmax)
+    # first guess from the end configuration, so the usual phase is sampled once
+    q1 = solve_arm(p1, b.arm, b.arm_q[-1], b.model, local=True).q
+    ends = np.vstack([np.hstack([b.arm_q[-1], b.head_q[-1]]), np.hstack([q1, b.gaze(q1[None])[0]])])
+    arm_q, head_q, err, T = _timed(build, _duration(ends, vmax, max(length / speed, SAMPLE_DT)), vmax)
     b.add(name, arm_q, head_q, err, on, T)
 
 

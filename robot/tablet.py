@@ -11,6 +11,7 @@ tilt of the screen toward Darwin (0 deg lying flat, 90 deg upright facing him), 
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +36,7 @@ class TabletPose:
         if min(self.screen_size) <= 0:
             raise ValueError(f"tablet screen_size must be positive, got {self.screen_size}")
 
-    @property
+    @functools.cached_property
     def rotation(self) -> np.ndarray:
         """Columns: the tablet frame's x (u direction), y (v direction), z (into the screen), in world."""
         t = np.radians(self.tilt_deg)
