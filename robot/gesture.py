@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robot.ik import REACH_TOL_M, choose_arm, default_model, look_at, look_at_many, solve_arm
-from robot.model import ARM_JOINTS, HEAD_JOINTS, SITTING_POSE, DarwinModel, check_arm
+from robot.model import ARM_JOINTS, ARMS, HEAD_JOINTS, SITTING_POSE, DarwinModel, check_arm
 from robot.scene import Scene, default_scene
 
 HOVER_HEIGHT_M = 0.025       # fingertip height above the screen before touching down and after lifting
@@ -304,7 +304,7 @@ def _hold(b: _Builder, name: str, T: float):
 def _choose_touch_arm(p_start, p_end, model: DarwinModel) -> str:
     if choose_arm(p_start, model=model) == choose_arm(p_end, model=model) == "right":
         return "right"
-    worst = {a: max(solve_arm(p, a, None, model).error_m for p in (p_start, p_end)) for a in ("right", "left")}
+    worst = {a: max(solve_arm(p, a, None, model).error_m for p in (p_start, p_end)) for a in ARMS}
     return min(worst, key=worst.get)
 
 

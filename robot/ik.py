@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot.model import ARM_JOINTS, ARMS, DarwinModel, check_arm
+from robot.model import ARM_JOINTS, DarwinModel, check_arm
 
 REACH_TOL_M = 1e-3      # a target counts as reached when the fingertip is within this distance
 _CONVERGED_M = 2e-6     # DLS stops refining below this error
