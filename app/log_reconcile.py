@@ -32,7 +32,7 @@ def library_events(recording) -> tuple[list[tuple[str, int, dict]], str]:
     path, task = meta.get("library", ""), meta.get("task", "")
     if not path or not task or not Path(path).is_file():
         return [], f"no library file to reconcile with ({path or 'none named'})"
-    from app.replay import LIBRARY_ATTACHMENT
+    from app.replay import LIBRARY_ATTACHMENT, outcome_dict
     from learner.library import CaseLibrary
 
     start_ids = {row["id"] for row in json.loads(recording.attachment(LIBRARY_ATTACHMENT) or b"[]")}
@@ -59,8 +59,7 @@ def library_events(recording) -> tuple[list[tuple[str, int, dict]], str]:
         new = c.id not in recorded and c.id not in start_ids and lo <= c.provenance.time <= hi
         t = max(last, int(c.provenance.time * 1e9))
         prov = vars(c.provenance)
-        outcome = None if c.outcome is None else {"score": c.outcome.score, "killed": c.outcome.killed,
-                                                  "success": c.outcome.success, "log_score": c.outcome.log_score}
+        outcome = outcome_dict(c.outcome)
         if new and c.kind == "demonstration":
             size += 1
             events.append(("/learner/case_added", t, {

@@ -48,6 +48,7 @@ FLUSH_INTERVAL_S = 1.0
 CHUNK_SIZE = 1024 * 1024
 LIBRARY_EVENT_WAIT_S = 5.0  # a library-changing record() waits at most this long for the disk
 _STOP = object()
+LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revised")
 
 
 @dataclass(frozen=True)
@@ -160,6 +161,15 @@ class Recorder:
             log.warning("recorder: %s not on disk after %.0f s", name, LIBRARY_EVENT_WAIT_S)
         return True
 
+    def sync(self, timeout: float = LIBRARY_EVENT_WAIT_S) -> bool:
+        """Return once everything recorded so far is flushed to the file (False: not within `timeout`)."""
+        done = threading.Event()
+        with self._lock:
+            if self.error is not None or not self._thread.is_alive():
+                return False
+            self._queue.put(("sync", done))
+        return done.wait(timeout)
+
     def attach(self, attachment: Attachment) -> None:
         """Add an attachment now (written at once, outside chunks)."""
         with self._lock:
@@ -200,6 +210,11 @@ class Recorder:
                     item = None
                 if item is _STOP:
                     break
+                if item is not None and item[0] == "sync":
+                    self._flush()
+                    last_flush, pending = time.monotonic(), False
+                    item[1].set()
+                    continue
                 if item is not None:
                     pending = True
                     if item[0] == "attach":
@@ -229,7 +244,9 @@ class Recorder:
                 item = self._queue.get_nowait()
             except queue.Empty:
                 return
-            if isinstance(item, tuple) and len(item) == 5 and item[4] is not None:
+            if isinstance(item, tuple) and item[0] == "sync":
+                item[1].set()
+            elif isinstance(item, tuple) and len(item) == 5 and item[4] is not None:
                 item[4].set()
 
     def _flush(self) -> None:
@@ -278,10 +295,12 @@ class Recorder:
 def attach_recorder(session, recorder: Recorder, robot_stream=None, first_events=()):
     """Record everything `session` publishes (its `subscribe(callback)` hook, topics of
     `app.recorder_topics`). Joint states arrive as `{"names": [...], "positions": [...]}` and are recorded
-    as `foxglove.JointStates` plus `/tf` from the robot's kinematics; each level file is attached the
+    as `foxglove.JointStates` plus `/tf` from the robot's kinematics; cases, trials and revisions are
+    completed with what the session's library stored for them; each level file is attached the
     first time it is played (when the session has `levels`). `first_events` are (topic, payload) pairs
     handled as if published before everything else. Returns the unsubscribe function."""
     from app.recorder_tf import RobotStream
+    from app.replay import as_stored
 
     stream = robot_stream or RobotStream(recorder)
     unknown: set[str] = set()
@@ -296,6 +315,11 @@ def attach_recorder(session, recorder: Recorder, robot_stream=None, first_events
                 unknown.add(name)
                 log.warning("recorder: session topic %s is not a recording topic; not recorded", name)
             return
+        if name in LIBRARY_TOPICS and hasattr(session, "learner"):
+            try:
+                payload = as_stored(session.learner.library, name, payload)
+            except Exception as e:  # record what the session said, and why it is not the stored form
+                log.warning("recorder: %s not read back from the library: %s", name, e)
         recorder.record(name, payload)
         index = payload.get("level_index")
         if name == "/session/mode" and isinstance(index, int) and index not in attached:
@@ -341,8 +365,25 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     mode = {"mode": session.mode, "level": session.level_name, "level_index": session.level_index,
             "strategy": learner.strategy, "k": learner.k}
     attach_recorder(session, recorder, stream, first_events=[("/session/mode", mode)])
-    recorder.before_close.append(lambda: recorder.record("/session/event", {"event": "session_end", "details": {}}))
+    recorder.before_close.append(lambda: _complete_from_library(recorder))
     return recorder
+
+
+def _complete_from_library(recorder: Recorder) -> None:
+    """At the end of a session: record what the library committed that the session never announced
+    (a job finished as the session closed), as recovery would, then the end of the session."""
+    from app.log_reader import read_log
+    from app.log_reconcile import library_events
+
+    if recorder.sync():
+        try:
+            events, _ = library_events(read_log(recorder.path))
+        except Exception as e:  # the recording itself is complete; say what could not be checked
+            log.warning("recorder: library not reconciled at close: %s", e)
+            events = []
+        for name, _, payload in events:
+            recorder.record(name, payload)
+    recorder.record("/session/event", {"event": "session_end", "details": {}})
 
 
 def install_shutdown(recorder: Recorder, signals: Iterable[int] = (signal.SIGTERM, signal.SIGINT)) -> None:

@@ -55,13 +55,30 @@ def library_snapshot(library: CaseLibrary) -> bytes | None:
     if not cases:
         return None
     return json.dumps([{"id": c.id, "kind": c.kind, "problem_xml": c.problem_xml, "solution_xml": c.solution_xml,
-                        "outcome": _outcome_dict(c.outcome), "provenance": vars(c.provenance),
+                        "outcome": outcome_dict(c.outcome), "provenance": vars(c.provenance),
                         "reused": c.reused} for c in cases]).encode()
 
 
-def _outcome_dict(o: Outcome | None) -> dict | None:
+def outcome_dict(o: Outcome | None) -> dict | None:
+    """An outcome as recorded (the learner's field names, and the log score for plots)."""
     return None if o is None else {"score": o.score, "killed": o.killed, "success": o.success,
                                    "log_score": o.log_score}
+
+
+def as_stored(library: CaseLibrary, topic: str, payload: dict) -> dict:
+    """`payload` of a library event with what the library stored for it (provenance, encoding,
+    outcome, reused), so the recording holds exactly what replay must reproduce."""
+    if topic == "/learner/case_added":
+        c = library.case(payload["case_id"])
+        return {**payload, "provenance": vars(c.provenance), "problem": c.problem, "solution": c.solution}
+    if topic == "/learner/trial" and payload.get("trial_id") is not None:
+        c = library.case(payload["trial_id"])
+        return {**payload, "provenance": vars(c.provenance), "outcome": outcome_dict(c.outcome) or {"score": None},
+                "reused": c.reused}
+    if topic == "/learner/case_revised":
+        c = library.case(payload["case_id"])
+        return {**payload, "outcome": outcome_dict(c.outcome) or payload["outcome"]}
+    return payload
 
 
 def _outcome(d: dict | None) -> Outcome | None:

@@ -3,12 +3,14 @@ everything it joins are imported only when the command runs, so the rest of the 
 from __future__ import annotations
 
 import argparse
+import signal
 import threading
 from pathlib import Path
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
 DEFAULT_LIBRARY = Path("logs") / "library.sqlite"
+DEFAULT_LOGS = Path("logs")
 
 
 def register(sub) -> None:
@@ -29,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-k", type=int, help="cases retrieved")
     p.add_argument("--udp", type=int, metavar="PORT", help="also exchange packets as UDP datagrams on PORT")
     p.add_argument("--udp-peer", metavar="HOST:PORT", help="where UDP packets go (default 127.0.0.1:PORT+1)")
+    p.add_argument("--logs", type=Path, default=DEFAULT_LOGS, help="where session recordings go (default logs/)")
+    p.add_argument("--no-record", action="store_true", help="do not record the session")
 
 
 def serve(args) -> int:
@@ -43,11 +47,16 @@ def serve(args) -> int:
         if args.k is not None and args.k < 1:
             raise ValueError(f"-k {args.k}: must be at least 1")
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
-                         args.udp, peer)
+                         args.udp, peer, logs_dir=None if args.no_record else args.logs)
     except ValueError as e:
         print(f"teachpad serve: {e}")
         return 2
     ws.start()
+    if ws.recorder is not None:  # SIGTERM finishes the recording; Ctrl-C goes through ws.stop()
+        from app.recorder import install_shutdown
+
+        install_shutdown(ws.recorder, signals=(signal.SIGTERM,))
+        print(f"teachpad: recording to {ws.recorder.path}", flush=True)
     print(f"teachpad: the workstation is at {ws.url}  (Ctrl-C to stop)", flush=True)
     try:
         threading.Event().wait()

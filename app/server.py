@@ -15,6 +15,7 @@ import viser
 from app import tablet_space
 from app.motion import MotionPlayer
 from app.panel import Panel
+from app.recorder import record_session
 from app.scene import Scene
 from app.session import Session, Settings
 from app.serve_cli import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_PORT
@@ -55,8 +56,9 @@ class Workstation:
                  spec_path: Path | None = None, library_path: Path = DEFAULT_LIBRARY,
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
-                 time_scale: float = 1.0):
-        """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks)."""
+                 time_scale: float = 1.0, logs_dir: Path | None = None):
+        """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
+        `logs_dir`: record the session there (app.recorder), None: no recording."""
         from learner.core import Learner
         from learner.library import CaseLibrary
         from robot.model import URDF_PATH
@@ -68,6 +70,7 @@ class Workstation:
         learner = Learner(spec_text, CaseLibrary(library_path, TASK), strategy, k, auto_fit=False)
         self.session = Session(levels or level_paths(None), learner, MotionPlayer(room),
                                settings=settings, spec_text=spec_text)
+        self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
@@ -178,3 +181,5 @@ class Workstation:
             self.udp.close()
         self.server.stop()
         self.session.close()
+        if self.recorder is not None:  # after the session: its last events are delivered first
+            self.recorder.close()
