@@ -239,3 +239,30 @@ def test_kill_9_mid_teaching_recovers_every_committed_case(tmp_path, seed):
         assert result.mismatches == [] and verify(result.library, library) == []
     finally:
         result.library.close()
+
+
+def test_sigterm_to_teachpad_serve_leaves_a_finished_recording(tmp_path):
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    logs = tmp_path / "logs"
+    proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port), "--logs", str(logs),
+                             "--library", str(tmp_path / "library.sqlite")], stdout=subprocess.PIPE, text=True)
+    path = None
+    for line in proc.stdout:
+        if line.startswith("teachpad: recording to "):
+            path = line.split("recording to ", 1)[1].strip()
+        if "the workstation is at" in line:
+            break
+    assert path is not None, "serve did not say where it records"
+    os.kill(proc.pid, signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGTERM
+    assert is_finished(path)
+    got = read_log(path)
+    events = [m.payload["event"] for m in got.log_messages({"/session/event"})]
+    assert events[0] == "session_start" and events[-1] == "session_end"
+    assert {a.name for a in got.attachments} >= {"feature_spec.xml", "darwin.urdf"}
+    assert got.metadata_dict()["learner"]["task"] == "slingshot"

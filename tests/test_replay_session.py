@@ -142,3 +142,34 @@ def _client_on_path(monkeypatch):
     monkeypatch.syspath_prepend(str(Path(__file__).parent))
     yield
     sys.modules.pop("viser_client", None)
+
+
+def test_what_the_session_publishes_validates_against_the_schemas(tmp_path):
+    import json
+
+    import jsonschema
+
+    spec = default_spec_path().read_text()
+    learner = Learner(spec, CaseLibrary(tmp_path / "library.sqlite", "slingshot"), auto_fit=False)
+    room = default_scene()
+    s = Session(bundled_level_paths(), learner, MotionPlayer(room), settings=Settings(ask_for_help=False),
+                spec_text=spec)
+    rec = record_session(s, tmp_path / "logs", room=room)
+    try:
+        for pull in PULLS[:2]:
+            run_until(s, lambda: ready(s))
+            demonstrate(s, pull)
+        run_until(s, lambda: ready(s) and s.learner.library.count("trial") >= 1)
+    finally:
+        s.close()
+        rec.close()
+    got = read_log(rec.path)
+    failures = {}
+    for m in got.messages:
+        channel = got.channels[m.channel_id]
+        try:
+            jsonschema.validate(json.loads(m.data), json.loads(got.schemas[channel.schema_id].data))
+        except jsonschema.ValidationError as e:
+            failures.setdefault(channel.topic, e.message)
+    assert failures == {}
+    assert len({got.channels[m.channel_id].topic for m in got.messages}) >= 14
