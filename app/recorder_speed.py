@@ -1,8 +1,9 @@
 """The recorder's part of `teachpad bench speed`: what recording costs the app and what a crash loses.
 
 - the producer-side cost of `record()` per message kind (what the 30 Hz loop and the event thread pay);
-- the whole CPU cost (caller and writer thread) of a realistic session stream per 30 Hz frame, as a share
-  of the frame period: the recording overhead on the app's frame time (target < 5 %);
+- the whole CPU cost (caller and writer thread) of a worst-case session stream per 30 Hz frame, as a
+  share of the frame period, and the real workstation's CPU with and without recording while Darwin
+  plays: the recording overhead on the app (target < 5 %);
 - what kill -9 loses: a real subprocess records the stream, is killed at a random moment, the file is
   recovered, and the loss is the time between the last message it recorded and the last one recovered;
 - recovery speed and the file size per session hour.
@@ -91,6 +92,17 @@ def section():
                 Measurement(sec, "file size per session hour, Darwin moving", size / (frames / FRAME_HZ) * 3600 / 1e6,
                             "MB")]
 
+        ab = {False: [], True: []}
+        for i in range(AB_PAIRS):  # alternated, so a slow spell of the machine hits both
+            for record in (False, True):
+                ab[record].append(workstation_cpu(Path(d) / f"{i}", record))
+        off, on = statistics.median(ab[False]), statistics.median(ab[True])
+        out += [Measurement(sec, "workstation CPU per second, Darwin playing, not recording", off * 1e3, "ms/s"),
+                Measurement(sec, "workstation CPU per second, Darwin playing, recording", on * 1e3, "ms/s"),
+                Measurement(sec, "recording overhead on the workstation's CPU", 100 * (on - off) / off, "%",
+                            target="< 5 %", note=f"medians of {AB_PAIRS} alternated runs of {AB_SECONDS:.0f} s; "
+                            "the spread between runs is of the same order")]
+
         runs = [kill9_loss(Path(d) / f"killed{i}.mcap", seed=i) for i in range(KILL_RUNS)]
         lost = sorted(r["lost_s"] for r in runs)
         out += [Measurement(sec, f"kill -9: time lost, median of {KILL_RUNS} kills", statistics.median(lost) * 1e3,
@@ -164,3 +176,39 @@ def kill9_loss(path: Path, seed: int | None = None) -> dict:
             "lost_messages": max(0, sent_messages - len(got.messages)), "cases": cases,
             "cases_lost": len(set(range(1, cases + 1)) - recorded_cases), "recover_s": recover_s,
             "recovered": report.recovered}
+
+
+AB_SECONDS = 5.0
+AB_PAIRS = 2
+
+
+def workstation_cpu(tmp: Path, record: bool) -> float:
+    """Process CPU seconds per wall second of a workstation with one client while Darwin plays turn
+    after turn (the session's busiest state: motion, joint states and /tf at 30 Hz), recording or not."""
+    from app.server import Workstation
+    from app.session import Settings
+    from app.speed import _client, _teacher_shot, _wait
+
+    tmp.mkdir(parents=True, exist_ok=True)
+    tag = "on" if record else "off"
+    ws = Workstation(port=0, library_path=tmp / f"ab-{tag}.sqlite", logs_dir=tmp / f"ab-{tag}" if record else None,
+                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
+    try:
+        client, _ = _client(ws.port)
+        _wait(lambda: ws.server.get_clients())
+        s = ws.session
+        _wait(lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", 30)
+        _teacher_shot(s)
+        s.worker.wait_idle()
+        c0, t0 = time.process_time(), time.perf_counter()
+        while time.perf_counter() - t0 < AB_SECONDS:
+            _wait(lambda: s.phase in ("teacher", "over"), 30)
+            if s.phase == "over" or s.tablet.game.phase != "aiming":
+                s.restart_level()
+            s.start_darwin_turn()
+            _wait(lambda: s.phase not in ("teacher",), 2)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+        client.close()
+    finally:
+        ws.stop()
+    return cpu / wall
