@@ -297,7 +297,7 @@ def attach_recorder(session, recorder: Recorder, robot_stream=None, first_events
     `app.recorder_topics`). Joint states arrive as `{"names": [...], "positions": [...]}` and are recorded
     as `foxglove.JointStates` plus `/tf` from the robot's kinematics; cases, trials and revisions are
     completed with what the session's library stored for them; each level file is attached the
-    first time it is played (when the session has `levels`). `first_events` are (topic, payload) pairs
+    first time it is played (when the session has `levels`), each applied spec as `feature_spec-NN.xml`. `first_events` are (topic, payload) pairs
     handled as if published before everything else. Returns the unsubscribe function."""
     from app.recorder_tf import RobotStream
     from app.replay import as_stored
@@ -305,6 +305,7 @@ def attach_recorder(session, recorder: Recorder, robot_stream=None, first_events
     stream = robot_stream or RobotStream(recorder)
     unknown: set[str] = set()
     attached: set[int] = set()
+    specs = [0]  # specs applied so far, for their attachment names
 
     def on_event(name: str, payload: dict) -> None:
         if name == "/robot/joint_states" and "names" in payload:
@@ -321,6 +322,10 @@ def attach_recorder(session, recorder: Recorder, robot_stream=None, first_events
             except Exception as e:  # record what the session said, and why it is not the stored form
                 log.warning("recorder: %s not read back from the library: %s", name, e)
         recorder.record(name, payload)
+        if name == "/learner/spec" and payload.get("xml"):
+            specs[0] += 1
+            recorder.attach(Attachment(f"feature_spec-{specs[0]:02d}.xml", payload["xml"].encode("utf-8"),
+                                       "application/xml"))
         index = payload.get("level_index")
         if name == "/session/mode" and isinstance(index, int) and index not in attached:
             attached.add(index)

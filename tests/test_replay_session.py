@@ -90,7 +90,9 @@ def test_a_scripted_session_replays_to_the_same_library(tmp_path):
     topics = {m.topic for m in got.log_messages()}
     assert {"/tf", "/robot/joint_states", "/robot/motion", "/robot/behavior", "/learner/retrieval",
             "/robot_description"} <= topics
-    assert any(a.name.startswith("levels/") for a in got.attachments)
+    names = [a.name for a in got.attachments]
+    assert any(n.startswith("levels/") for n in names) and "feature_spec-01.xml" in names
+    assert got.attachment("feature_spec-01.xml").decode() == SMALLER_SPEC
 
 
 def _free_port() -> int:
