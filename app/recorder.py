@@ -183,7 +183,10 @@ class Recorder:
                 return
             hooks, self.before_close = self.before_close, []
             for hook in hooks:
-                hook()
+                try:
+                    hook()
+                except Exception:  # the file must be finished whatever a hook does
+                    log.exception("recorder: a closing hook failed")
             self._closed = True
             for a in attachments:
                 self._queue.put(("attach", a, self.now_ns()))
