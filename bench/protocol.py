@@ -28,7 +28,7 @@ from bench import results as R
 from bench.learners import make_learner
 from bench.stopping import Attempt, stop_reason
 from bench.teachers import Novice, make_teacher
-from learner.retrieval import KNNRetriever
+from learner.retrieval import AdaptiveRetriever, KNNRetriever
 from learner.reuse import adapt
 from robot.gesture import plan_touch
 from web_tablet.level import load_level
@@ -216,7 +216,15 @@ class Run:
         self.result.weights = dict(self.learner.weights)
         fit = self.learner.retriever.model_.fit
         self.result.fit = {"shrinkage": float(fit.shrinkage), "fallback": bool(fit.fallback),
-                           "cases": int(fit.n_cases)}
+                           "cases": int(fit.n_cases), "cv_errors": self.cv_errors()}
+
+    def cv_errors(self) -> dict:
+        """F1's cross-validated held-out retrieval error (solution distance) per shrinkage on this final
+        library, from a fresh fit: what the adaptive learner's choice of shrinkage is based on."""
+        library = self.learner.library
+        fresh = AdaptiveRetriever(self.learner.spec, seed=self.job.seed)
+        fresh.fit(library.store("demonstration"), library.store("trial"))
+        return {float(lam): float(err) for lam, err in fresh.model_.fit.cv_errors.items()}
 
     def equal_weights(self) -> KNNRetriever:
         """kNN on the very same library, to tell what the strategy's weighting changed."""

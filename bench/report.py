@@ -89,7 +89,8 @@ def plot_weights(path: Path, results: list[R.JobResult]) -> None:
     for i, s in enumerate(strategies):
         means = [summary[s].get(f, (0, 0, 0))[0] for f in features]
         sds = [summary[s].get(f, (0, 0, 0))[1] for f in features]
-        ax.bar(np.arange(len(features)) + i * width, means, width, yerr=sds, capsize=2,
+        below = np.minimum(sds, means)  # weights are never negative: the bar does not go below 0
+        ax.bar(np.arange(len(features)) + i * width, means, width, yerr=[below, sds], capsize=2,
                label=PAPER_LABEL.get(s, s))
     if features:
         ax.axhline(1 / len(features), color="grey", lw=0.8, ls="--", label="equal (kNN)")
@@ -172,6 +173,20 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
                     cells.append("–" if n == 0 else f"{m:+.2f} ± {sd:.2f} ({wins}/{n})")
                 lines.append(f"| {k} | " + " | ".join(cells) + " |")
             lines.append("")
+    reuse0 = next(iter(t1["all"]), None)
+    if reuse0 is not None:
+        lines += [f"### Level starts and later states ({reuse0})", "",
+                  "Table I split by query state: the level starts (every teacher round begins there, so the "
+                  "library holds that very state) and the states a few shots in (reached by seeded novice "
+                  "play, which the library may not hold).", "",
+                  "| k | states | " + " | ".join(PAPER_LABEL.get(s, s) for s in strategies) + " |",
+                  "|---|---|" + "---|" * len(strategies)]
+        for k in sorted({1, 4} & set(t1["all"][reuse0])):
+            split = R.by_query_kind(results, reuse0, k)
+            for kind in ("start", "later"):
+                lines.append(f"| {k} | {kind} | " + " | ".join(fmt(split.get(s, {}).get(kind, (0, 0, 0)))
+                                                            for s in strategies) + " |")
+        lines.append("")
     lines += ["## The teacher's own performance, and the upper limit", "",
               f"The teacher's mean log10(1 + score) over all its demonstrations: {fmt(teacher['teacher'])}. "
               "Robot minus teacher, per run (k = 4, first reuse method): "
@@ -200,6 +215,14 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
         if d:
             lines.append(f"| {PAPER_LABEL.get(s, s)} | {d['same_as_knn']:.0%} | {d['exact_match']:.0%} | "
                          + ", ".join(f"{k} ×{v}" for k, v in sorted(d["shrinkage"].items())) + " |")
+    cv = R.cv_summary(results)
+    if cv:
+        lines += ["", "F1's cross-validated held-out retrieval error (solution distance to the retrieved "
+                  "case, on the teacher's own cases) per shrinkage λ, refitted on each run's final library "
+                  "(mean ± sd over runs); λ = inf is plain equal weights. The adaptive learner picks the most "
+                  "shrunk λ within one standard error of the best.", "",
+                  "| " + " | ".join("inf" if lam == float("inf") else f"λ = {lam:g}" for lam in cv) + " |",
+                  "|" + "---|" * len(cv), "| " + " | ".join(f"{m:.4f} ± {sd:.4f}" for m, sd, _ in cv.values()) + " |"]
     lines += ["", "## Findings", ""] + [f"- {x}" for x in findings(t1, demos, diag, paired)] + [""]
     if meta.get("reach"):
         lines += ["## Darwin's reach", "", meta["reach"], ""]

@@ -159,3 +159,24 @@ def paired_differences(results: list[JobResult], baseline: str = "knn") -> dict:
         out.setdefault(reuse, {}).setdefault(k, {}).setdefault(strategy, []).append(m - base)
     return {reuse: {k: {s: (*mean_sd(d), int(sum(x > 0 for x in d))) for s, d in by_s.items()}
                     for k, by_s in by_k.items()} for reuse, by_k in out.items()}
+
+
+def by_query_kind(results: list[JobResult], reuse: str, k: int) -> dict:
+    """{strategy: {"start": (mean, sd, n), "later": (mean, sd, n)}} at one (reuse, k): the level starts,
+    where the library holds the very same state, apart from the states a few shots in, where it may not."""
+    out: dict = {}
+    for r in results:
+        for q in r.queries:
+            if q["reuse"] == reuse and q["k"] == k:
+                kind = "start" if q["query"] == 0 else "later"
+                out.setdefault(r.job.strategy, {"start": [], "later": []})[kind].append(q["log_score"])
+    return {s: {kind: mean_sd(v) for kind, v in d.items()} for s, d in out.items()}
+
+
+def cv_summary(results: list[JobResult]) -> dict:
+    """{shrinkage: (mean, sd, n)} of F1's held-out retrieval error on the final libraries (all runs)."""
+    per: dict = {}
+    for r in results:
+        for lam, err in r.fit.get("cv_errors", {}).items():
+            per.setdefault(lam, []).append(err)
+    return {lam: mean_sd(v) for lam, v in sorted(per.items())}

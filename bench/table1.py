@@ -4,6 +4,7 @@ demonstrations each strategy needed, and a report with plots (bench.report)."""
 from __future__ import annotations
 
 import json
+import pickle
 import shlex
 import sys
 import time
@@ -18,6 +19,7 @@ from bench.speed import machine
 from bench.tuning import TUNING_LEVELS, check_separate, level_files
 
 SCATTER_STRATEGIES = ("adaptive", "knn")  # Fig. 8 compares Robot A and Robot B
+RAW_RESULTS = "results.pickle"  # every JobResult and the run's metadata, for further analysis
 
 
 def make_jobs(levels: list[str], teacher: str, seeds: int, strategies: list[str], queries: int,
@@ -33,6 +35,8 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
         command: str = "", progress: bool = True, oracle: bool = True) -> dict:
     """Run the experiment and write the report into `out` (if given); return the summary. `oracle`:
     also play the oracle from every query state, as the upper limit."""
+    from bench.report import write_report  # here, not at import: the CLI starts without matplotlib
+
     t0 = time.perf_counter()
     strategies = list(strategies or STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
@@ -55,8 +59,11 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
             "queries": queries, "reach": _reach_text(done), "oracle": R.mean_sd(q["log_score"] for q in oracle_scores)}
     summary = summarise(done, meta)
     if out is not None:
-        from bench.report import write_report
-        summary["files"] = {k: str(v) for k, v in write_report(Path(out), done, meta).items()}
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        with (out / RAW_RESULTS).open("wb") as f:  # first, so a run is never lost to a report error
+            pickle.dump({"results": done, "meta": meta}, f)
+        summary["files"] = {k: str(v) for k, v in write_report(out, done, meta).items()}
     return summary
 
 

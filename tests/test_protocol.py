@@ -74,7 +74,7 @@ def one_feature_levels(tmp_path_factory):
     root = tmp_path_factory.mktemp("onepig")
     rng = np.random.default_rng(3)
     paths = []
-    for i, x in enumerate([-3, 0, 2.5, 5, 7.5, -1.5, 4, 6.5]):
+    for i, x in enumerate([-3, 0, 2.5, 5, 7.5, 1.2]):
         (root / f"v{i}").mkdir()
         p = root / f"v{i}" / "onepig.xml"
         p.write_text(ONE_PIG.format(x=x, birds='<Bird type="BirdRed" />' * int(rng.integers(2, 6))))

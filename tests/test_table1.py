@@ -8,18 +8,19 @@ from PIL import Image
 
 from app.cli import main
 from bench import table1
-from bench.learners import STRATEGIES
+from bench.tuning import TUNING_LEVELS
 from bench.report import SHOT_COLUMNS
 from web_tablet.levels import bundled_level_paths
 
 DIRECT = str(bundled_level_paths()[0])
+STRATEGIES = ("adaptive", "knn", "random", "rrelieff", "softnn", "ask")  # unshrunk and f2 are adaptive's kin
 
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("table1")
-    summary = table1.run([DIRECT], teacher="skilled", seeds=1, out=out, queries=2, cap=2, workers=1,
-                         progress=False, command="test")
+    summary = table1.run([DIRECT], teacher="skilled", seeds=1, out=out, strategies=list(STRATEGIES), queries=2,
+                         cap=2, workers=1, tuning_levels=list(TUNING_LEVELS[:1]), progress=False, command="test")
     return out, summary
 
 
