@@ -23,7 +23,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
 from app.recorder import encode
-from app.recorder_topics import topic
+from app.recorder_topics import LOG_FORMAT_VERSION, TOPICS, topic
 
 try:
     import fcntl
@@ -153,7 +153,7 @@ def _take(result: Recording, record, offset: int) -> None:
     elif isinstance(record, Channel):
         result.channels[record.id] = record
     elif isinstance(record, Message):
-        if record.channel_id in result.channels:
+        if record.channel_id in result.channels or _table_channel(result, record.channel_id):
             result.messages.append(record)
         else:
             result.problems.append(f"{result.path}: byte {offset}: message on unknown channel "
@@ -162,6 +162,23 @@ def _take(result: Recording, record, offset: int) -> None:
         result.attachments.append(record)
     elif isinstance(record, Metadata):
         result.metadata.append(record)
+
+
+def _table_channel(result: Recording, channel_id: int) -> bool:
+    """A channel whose definition was in a lost chunk: a teachpad recorder registers schema and channel
+    i for topic i of `TOPICS` (same log format), so the definition can be restored from the table."""
+    if not result.header_library.startswith("teachpad/") or not 1 <= channel_id <= len(TOPICS):
+        return False
+    if result.metadata_dict().get("log_format", {}).get("version") != LOG_FORMAT_VERSION:
+        return False
+    t = list(TOPICS.values())[channel_id - 1]
+    result.schemas.setdefault(channel_id, Schema(id=channel_id, name=t.schema_name,
+                                                 encoding=SchemaEncoding.JSONSchema,
+                                                 data=json.dumps(t.schema).encode()))
+    result.channels[channel_id] = Channel(id=channel_id, topic=t.name, message_encoding=MessageEncoding.JSON,
+                                          schema_id=channel_id, metadata={})
+    result.problems.append(f"{result.path}: channel {channel_id} ({t.name}) restored from the topic table")
+    return True
 
 
 def is_finished(path: str | os.PathLike) -> bool:

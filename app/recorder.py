@@ -123,6 +123,8 @@ class Recorder:
         self._writer.start(profile="", library=f"teachpad/{software_version()}")
         self._channels: dict[str, int] = {}
         self._sequences: dict[str, int] = {}
+        for name in TOPICS:  # in table order: schema and channel i are topic i (see log_reader)
+            self._channel(name)
         self._write_metadata(metadata or {})
         for a in attachments:
             self._write_attachment(a, self._t0_wall)

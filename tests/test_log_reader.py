@@ -106,3 +106,19 @@ def test_recover_to_another_file_keeps_the_original(finished_log, tmp_path):
     out = tmp_path / "fixed.mcap"
     assert main(["recover", str(cut), "-o", str(out)]) == 0
     assert cut.read_bytes() == before and is_finished(out)
+
+
+def test_a_lost_first_chunk_keeps_the_later_messages(finished_log, tmp_path):
+    """The first chunk carries the channel definitions; they are restored from the topic table."""
+    data = bytearray(finished_log.read_bytes())
+    with open(finished_log, "rb") as f:
+        first = make_reader(f).get_summary().chunk_indexes[0]
+    data[first.chunk_start_offset + first.chunk_length - 10] ^= 0xFF
+    bad = tmp_path / "first.mcap"
+    bad.write_bytes(bytes(data))
+    got = read_log(bad)
+    assert any("chunk skipped" in p for p in got.problems)
+    assert any("restored from the topic table" in p for p in got.problems)
+    cases = [m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})]
+    assert cases == [2, 3, 4, 5]  # only the first chunk's case is gone
+    assert recover(bad).recovered and is_finished(bad)
