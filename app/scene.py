@@ -125,6 +125,7 @@ def _wxyz_z(angle: float) -> tuple[float, float, float, float]:
 class _Batch:
     handle: object
     capacity: int
+    last: tuple | None = None   # the arrays last sent
 
 
 @dataclass
@@ -257,11 +258,15 @@ class Scene:
         colours = np.zeros((cap, 3), np.uint8)
         for i, it in enumerate(items):
             pos[i], wxyz[i], scale[i], colours[i] = it.position, _wxyz_z(it.angle), it.scale, it.colour
+        colours = srgb_to_linear(colours)
         h = batch.handle
-        h.batched_positions = pos
-        h.batched_wxyzs = wxyz
-        h.batched_scales = scale
-        h.batched_colors = srgb_to_linear(colours)
+        if batch.last is None or not all(np.array_equal(a, b) for a, b in zip(batch.last, (pos, wxyz, scale, colours))):
+            # a world at rest sends nothing, so the browsers need not redraw
+            h.batched_positions = pos
+            h.batched_wxyzs = wxyz
+            h.batched_scales = scale
+            h.batched_colors = colours
+            batch.last = (pos, wxyz, scale, colours)
         if n and not h.visible:
             h.visible = True
 
@@ -279,6 +284,7 @@ class Scene:
     def _hide(self, batch: _Batch) -> None:
         if batch.handle.visible:
             batch.handle.visible = False
+            batch.last = None
 
     def _draw_band(self, game: GameView) -> None:
         if game.band_to_px is None:

@@ -33,6 +33,7 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import secrets
 import math
@@ -652,7 +653,10 @@ class Session:
                 band = pulled_bird_px(self.tablet.screen, self.drag.now_px)
             elif self.phase == "moving" and self.body.finger_on_screen():
                 band = pulled_bird_px(self.tablet.screen, self.body.finger_px())
-            view = GameView(screen=self.tablet.screen, drawables=game.drawables(), band_to_px=band,
+            drawables = game.drawables()
+            if band is not None:
+                drawables = [held_bird(d, self.tablet.screen, band) for d in drawables]
+            view = GameView(screen=self.tablet.screen, drawables=drawables, band_to_px=band,
                             trajectory=game.trajectory, score=game.score, birds_left=game.birds_left,
                             level_name=self.level_name, phase=game.phase)
             darwin_touching = self.phase in ("moving", "retreating")
@@ -682,6 +686,14 @@ def pulled_bird_px(screen, finger_px) -> tuple[float, float]:
         return float(finger_px[0]), float(finger_px[1])
     f = DRAG_RADIUS_PX / length
     return bx + dx * f, by + dy * f
+
+
+def held_bird(d, screen, at_px):
+    """The ready bird drawn where the finger holds it (other drawables unchanged)."""
+    if d.kind != "bird" or d.state != "ready":
+        return d
+    x, y = screen.px_to_world(at_px)
+    return dataclasses.replace(d, x=x, y=y, circle=(x, y, d.circle[2]))
 
 
 def packet_topic(packet) -> tuple[str, dict]:
