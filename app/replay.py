@@ -30,6 +30,7 @@ from learner.spec import SpecError, parse_spec
 SPEC_ATTACHMENT = "feature_spec.xml"
 LIBRARY_ATTACHMENT = "library_start.json"
 CLEAR_EVENT = ("library", "clear")  # /session/event {"event": "library", "details": {"action": "clear"}}
+SWITCH_ACTIONS = ("new", "open")
 WEIGHT_TOLERANCE = 1e-9
 REPLAYED_TOPICS = {"/learner/spec", "/learner/case_added", "/learner/case_revised", "/learner/trial",
                    "/learner/retrieval", "/learner/weights", "/session/mode", "/session/event"}
@@ -234,10 +235,15 @@ def _apply(result: ReplayResult, topic: str, p: dict, ids: dict, where: str) -> 
         learner.fit()
         result.fits += 1
         _check_weights(result, learner.weights, p["weights"], where)
-    elif topic == "/session/event" and (p.get("event"), (p.get("details") or {}).get("action")) == CLEAR_EVENT:
-        learner.library.clear()
-        learner.fit()
-        result.clears += 1
+    elif topic == "/session/event" and p.get("event") == CLEAR_EVENT[0]:
+        action = (p.get("details") or {}).get("action")
+        if action == CLEAR_EVENT[1]:
+            learner.library.clear()
+            learner.fit()
+            result.clears += 1
+        elif action in SWITCH_ACTIONS:  # the cases that follow went to another library file
+            result.mismatches.append(f"{where}: the session switched to library "
+                                     f"{(p.get('details') or {}).get('path')!r} ({action}); replay keeps one library")
 
 
 def _check_id(result: ReplayResult, got: int, recorded: int, where: str) -> None:

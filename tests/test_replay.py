@@ -232,3 +232,28 @@ def test_a_recording_without_a_spec_is_refused(tmp_path):
         rec.record("/tablet/state", {"xml": "<state/>"})
     with pytest.raises(ReplayError, match="names no feature spec"):
         replay(read_log(tmp_path / "nospec.mcap"))
+
+
+def test_a_cleared_library_is_replayed_and_a_switched_one_reported(tmp_path):
+    s = ScriptedSession(tmp_path)
+    s.demonstrate()
+    s.demonstrate()
+    s.clear()
+    s.demonstrate()
+    s.rec.record("/session/event", {"event": "library", "details": {"action": "open", "path": "other.sqlite"}})
+    weights = s.close()
+    result = replay(read_log(s.rec.path))
+    try:
+        assert result.clears == 1 and len(result.library) == 1
+        assert verify(result.library, tmp_path / "session.sqlite") == []
+        assert result.learner.weights == weights
+        assert len(result.mismatches) == 1 and "switched to library 'other.sqlite' (open)" in result.mismatches[0]
+    finally:
+        result.library.close()
+
+
+def test_replay_of_a_file_that_is_not_a_recording(tmp_path, capsys):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"\x00" * 100)
+    assert main(["replay", str(bad)]) == 2
+    assert "not an MCAP file" in capsys.readouterr().out
