@@ -39,7 +39,7 @@ def hermite5(p0, v0, p1, T: float, t: np.ndarray) -> np.ndarray:
     """Quintic from p0 with velocity v0 (zero acceleration) to p1 at rest, over duration T; rows per t."""
     p0, v0, p1 = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (p0, v0, p1))
     tau = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)[:, None]
-    # the velocity term vanishes with zero velocity and acceleration at both ends; min-jerk does the rest
+    # unit slope at 0, zero acceleration at 0, and zero value, slope and acceleration at 1
     velocity_basis = tau - 6 * tau ** 3 + 8 * tau ** 4 - 3 * tau ** 5
     return p0 + v0 * T * velocity_basis + (p1 - p0) * min_jerk(tau)
 
@@ -58,7 +58,7 @@ class TouchTrajectory:
     times: np.ndarray             # (N,) seconds from the start of the gesture
     arm_q: np.ndarray             # (N, 3) the arm's joints
     head_q: np.ndarray            # (N, 2) head pan, tilt
-    tip_error: np.ndarray         # (N,) fingertip distance from its Cartesian aim (0 on free moves)
+    tip_error: np.ndarray         # (N,) fingertip distance from the screen point it should touch (contact only)
     on_screen: np.ndarray         # (N,) bool: the fingertip is meant to touch the screen
     phases: list[tuple[str, float, float]]
     base: dict[str, float]        # the other joints, held still
@@ -84,14 +84,19 @@ class TouchTrajectory:
     def joint_names(self) -> tuple[str, ...]:
         return ARM_JOINTS[self.arm] + HEAD_JOINTS
 
+    def __post_init__(self):
+        self._values = np.hstack([self.arm_q, self.head_q])
+
+    def _segment(self, t: float) -> int:
+        return min(max(int(np.searchsorted(self.times, t, side="right")) - 1, 0), len(self.times) - 2)
+
     def _interp(self, t: float) -> np.ndarray:
         """Arm and head joints at time t (clamped to the trajectory), linear between samples."""
-        t = float(np.clip(t, 0.0, self.duration))
-        values = np.hstack([self.arm_q, self.head_q])
-        i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
+        t = min(max(float(t), 0.0), self.duration)
+        i = self._segment(t)
         t0, t1 = self.times[i], self.times[i + 1]
         w = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
-        return values[i] * (1 - w) + values[i + 1] * w
+        return self._values[i] * (1 - w) + self._values[i + 1] * w
 
     def sample(self, t: float) -> dict[str, float]:
         """All 20 joints at time t."""
@@ -101,9 +106,8 @@ class TouchTrajectory:
 
     def velocity(self, t: float) -> np.ndarray:
         """Arm and head joint velocities at time t (rad/s, the slope of the sample segment)."""
-        i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
-        values = np.hstack([self.arm_q, self.head_q])
-        return (values[i + 1] - values[i]) / (self.times[i + 1] - self.times[i])
+        i = self._segment(t)
+        return (self._values[i + 1] - self._values[i]) / (self.times[i + 1] - self.times[i])
 
     def touching(self, t: float) -> bool:
         return self.t_touch_down is not None and self.t_touch_down <= t < (self.t_lift or np.inf)
