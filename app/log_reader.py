@@ -133,8 +133,10 @@ def read_log(path: str | os.PathLike) -> Recording:
 
 
 def _truncation(path: Path, start: int, size: int, e: BaseException) -> str:
+    if start >= size:
+        return f"{path}: ends at byte {size} without a footer: the recording was not finished"
     return (f"{path}: byte {start} of {size}: record unreadable ({type(e).__name__}: {e}); "
-            f"{size - start} bytes after it discarded")
+            f"{size - start} bytes from there discarded")
 
 
 def _take(result: Recording, record, offset: int) -> None:
