@@ -318,7 +318,9 @@ RETREAT_S = 0.35             # time to lift off the screen when cancelled near i
 
 
 def _retreat(traj: TouchTrajectory, t: float) -> TouchTrajectory:
-    model, scene = traj.model or default_model(), traj.scene or default_scene()
+    # a fresh instance (its own pinocchio Data): cancelling may happen on another thread than planning
+    model = DarwinModel(traj.model.urdf_path) if traj.model is not None else default_model()
+    scene = traj.scene or default_scene()
     arm = traj.arm
     vmax = _limits(model, arm)
     x_now = traj._interp(t)
