@@ -192,17 +192,21 @@ def is_finished(path: str | os.PathLike) -> bool:
         return False
 
 
+def _try_lock(f) -> bool:
+    """Take the exclusive lock a live recorder (or a recovery in progress) holds; False if held."""
+    if fcntl is None:
+        return True
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
 def in_use(path: str | os.PathLike) -> bool:
     """True while a live recorder holds the file's lock."""
-    if fcntl is None:
-        return False
     with open(path, "rb") as f:
-        try:
-            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return True
-        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
-        return False
+        return not _try_lock(f)  # closing the file releases a lock taken here
 
 
 @dataclass
@@ -273,12 +277,19 @@ def recover(path: str | os.PathLike, out: str | os.PathLike | None = None,
     replaced only after the new file was read back with every message). With `reconcile`, cases and
     outcomes the session's library committed but the recording never received are added (see
     `app.log_reconcile`). Raises LogError for a file that is not MCAP or is being written."""
-    from app.log_reconcile import library_events
-
     t0 = time.perf_counter()
     path = Path(path)
-    if in_use(path):
-        raise LogError(f"{path}: being written by a running recorder; not touched")
+    if not path.is_file():
+        raise LogError(f"{path}: no such file")
+    with open(path, "rb") as held:  # held for the whole recovery: one recovery at a time, never a live file
+        if not _try_lock(held):
+            raise LogError(f"{path}: being written by a running recorder (or recovered); not touched")
+        return _recover(path, out, reconcile, t0)
+
+
+def _recover(path: Path, out, reconcile: bool, t0: float) -> RecoveryReport:
+    from app.log_reconcile import library_events
+
     found = read_log(path)
     target = Path(out) if out is not None else path
     tmp = target.with_name(target.name + ".recovering")

@@ -89,6 +89,9 @@ def test_kill_9_keeps_every_flushed_event_and_every_case(tmp_path):
     proc, lines = _run_until_ready(path, cases=5, flush_s=0.2, handlers=False)
     assert in_use(path)  # the live writer holds the lock: startup recovery leaves it alone
     assert recover_unfinished(tmp_path) == []
+    from app.cli import main
+
+    assert main(["recover", str(path)]) == 2  # and so does the command, saying why
     os.kill(proc.pid, signal.SIGKILL)
     lines = _finish(proc, lines)
     assert proc.returncode == -signal.SIGKILL
