@@ -82,6 +82,7 @@ class Workstation:
         if udp_port is not None:
             self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1))
         self.time_scale = time_scale
+        self.frames = 0
         self.frame_seconds: list[float] = []   # caller-thread time per frame, newest last (bounded)
         self._running = False
         self._thread: threading.Thread | None = None
@@ -146,6 +147,7 @@ class Workstation:
         with self.server.atomic():
             self.scene.draw(view)
         self.panel.refresh()
+        self.frames += 1
         self.frame_seconds.append(time.perf_counter() - t0)
         del self.frame_seconds[:-300]
 

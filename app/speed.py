@@ -66,10 +66,9 @@ def section() -> list[Measurement]:
         try:
             client, reader = _client(ws.port)
             _wait(lambda: ws.server.get_clients())
-            n0, c0, t0 = len(ws.frame_seconds), time.process_time(), time.perf_counter()
+            n0, c0, t0 = ws.frames, time.process_time(), time.perf_counter()
             _wait(lambda: time.perf_counter() - t0 >= RUN_SECONDS, RUN_SECONDS + 1)
-            frames = len(ws.frame_seconds) - n0 if len(ws.frame_seconds) < 300 else round(
-                (time.perf_counter() - t0) * 30)
+            frames = ws.frames - n0
             cpu = time.process_time() - c0
             wall = time.perf_counter() - t0
             out.append(Measurement(SECTION, "server CPU per frame, 30 Hz, one client (idle level)",
@@ -77,6 +76,7 @@ def section() -> list[Measurement]:
             out.append(Measurement(SECTION, "server CPU share of one core at 30 Hz", 100 * cpu / wall, "%",
                                    target="<= 40 %"))
             commits, turns = [], []
+            c1, t1 = time.process_time(), time.perf_counter()
             for _ in range(3):
                 _wait(lambda: ws.session.phase == "teacher" and ws.session.tablet.game.phase == "aiming", 30)
                 _teacher_shot(ws.session)
@@ -94,6 +94,12 @@ def section() -> list[Measurement]:
                 _wait(lambda: ws.session.phase in ("teacher", "over"), 30)
                 if ws.session.phase == "over":
                     ws.session.restart_level()
+            cpu, wall = time.process_time() - c1, time.perf_counter() - t1
+            out.append(Measurement(SECTION, "server CPU share while playing (shots, Darwin's turns)",
+                                   100 * cpu / wall, "%", target="<= 40 %",
+                                   note=f"{wall:.0f} s, learner and physics included"))
+            out.append(Measurement(SECTION, "frame (tick + draw + panel), mean while playing",
+                                   1e3 * sum(ws.frame_seconds[-100:]) / max(1, len(ws.frame_seconds[-100:])), "ms"))
             out.append(Measurement(SECTION, "teacher release -> case committed (median of 3)",
                                    1e3 * sorted(commits)[len(commits) // 2], "ms", target="<= 20 ms"))
             if turns:
