@@ -91,10 +91,14 @@ def test_a_corrupted_chunk_is_skipped_and_named(finished_log, tmp_path):
 
 def test_garbage_after_a_valid_prefix(finished_log, tmp_path):
     data = finished_log.read_bytes()
+    with open(finished_log, "rb") as f:
+        third = make_reader(f).get_summary().chunk_indexes[2]
     mixed = tmp_path / "mixed.mcap"
-    mixed.write_bytes(data[: len(data) // 2] + b"\xff" * 5000)
+    mixed.write_bytes(data[: third.chunk_start_offset] + b"\xff" * 5000)  # garbage where chunk 3 was
     got = read_log(mixed)
     assert got.problems and "unreadable" in got.problems[-1]
+    assert f"byte {third.chunk_start_offset} of" in got.problems[-1]
+    assert [m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})] == [1, 2]
     assert recover(mixed).recovered
 
 
