@@ -12,7 +12,7 @@ import numpy as np
 from bench.speed import Measurement, median_seconds
 from robot.gesture import HOVER_HEIGHT_M, plan_touch
 from robot.ik import look_at, solve_arm
-from robot.model import ARM_JOINTS, SITTING_POSE, DarwinModel
+from robot.model import DarwinModel
 from robot.scene import default_scene
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
@@ -41,25 +41,31 @@ def pull_drags() -> list[tuple[tuple[float, float], tuple[float, float]]]:
 
 def _ik_numbers(model, scene, drags) -> list[Measurement]:
     targets = [scene.uv_to_torso(*uv, h) for d in drags for uv in d for h in (0.0, HOVER_HEIGHT_M)]
-    rest = np.array([SITTING_POSE[n] for n in ARM_JOINTS["right"]])
-    cold, warm, errors = [], [], []
+    times, errors = [], []
     for target in targets:
         t0 = time.perf_counter()
         r = solve_arm(target, "right", None, model)
-        cold.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        solve_arm(target, "right", rest, model)
-        warm.append(time.perf_counter() - t0)
+        times.append(time.perf_counter() - t0)
         errors.append(r.error_m)
-    m = [
-        Measurement(SECTION, f"arm IK per target, no start (median of {len(targets)} pull-area points)",
-                    statistics.median(cold) * 1e3, "ms", "<= 1 ms"),
-        Measurement(SECTION, "arm IK per target, no start (worst)", max(cold) * 1e3, "ms"),
-        Measurement(SECTION, "arm IK per target from the sitting pose (median)", statistics.median(warm) * 1e3,
-                    "ms", "<= 1 ms"),
+    # anywhere the arm can reach, not only the tablet: random joint angles through FK
+    chain = model.arms["right"]
+    rng = np.random.default_rng(0)
+    anywhere = [model.fk("right", rng.uniform(chain.lower, chain.upper)) for _ in range(300)]
+    wide = []
+    for target in anywhere:
+        t0 = time.perf_counter()
+        solve_arm(target, "right", None, model)
+        wide.append(time.perf_counter() - t0)
+    return [
+        Measurement(SECTION, f"arm IK per target (median of {len(targets)} pull-area points)",
+                    statistics.median(times) * 1e3, "ms", "<= 1 ms"),
+        Measurement(SECTION, "arm IK per target (worst pull-area point)", max(times) * 1e3, "ms", "<= 1 ms"),
+        Measurement(SECTION, "arm IK per target anywhere in the workspace (median of 300)",
+                    statistics.median(wide) * 1e3, "ms", "<= 1 ms"),
+        Measurement(SECTION, "arm IK per target anywhere in the workspace (95th percentile)",
+                    float(np.percentile(wide, 95)) * 1e3, "ms"),
         Measurement(SECTION, "IK fingertip gap over the pull areas (worst)", max(errors) * 1e3, "mm", "<= 1 mm"),
     ]
-    return m
 
 
 def _touch_numbers(model, scene, drags) -> list[Measurement]:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot.model import ARM_JOINTS, DarwinModel, check_arm
+from robot.model import ARM_JOINTS, SITTING_POSE, DarwinModel, check_arm
 
 REACH_TOL_M = 1e-3      # a target counts as reached when the fingertip is within this distance
 _CONVERGED_M = 2e-6     # DLS stops refining below this error
@@ -113,8 +113,8 @@ def _dls(model: DarwinModel, arm: str, target: np.ndarray, q: np.ndarray, max_it
 def solve_arm(target_xyz, arm: str, q0=None, model: DarwinModel | None = None, max_iter: int = 40,
               local: bool = False) -> IKResult:
     """Joint angles putting `arm`'s hand tip on `target_xyz` (torso frame), within the joint limits.
-    Starts from `q0` (the current arm angles) when given, then, if that does not reach, from the nearest
-    grid seeds; `local=True` refines from `q0` only (no jump to another arm configuration, for tracking a
+    Starts from `q0` (the current arm angles; default the sitting pose's), then, if that does not reach,
+    from the nearest grid seeds; `local=True` refines from `q0` only (no jump to another arm configuration, for tracking a
     path). When the target is out of reach the result is the closest point found and `error_m` says how
     far it is."""
     check_arm(arm)
@@ -124,7 +124,9 @@ def solve_arm(target_xyz, arm: str, q0=None, model: DarwinModel | None = None, m
         raise ValueError(f"IK target must be a finite point, got {target_xyz!r}")
     if local and q0 is None:
         raise ValueError("solve_arm(local=True) needs q0")
-    starts = [] if q0 is None else [np.asarray(q0, dtype=float)]
+    # without a start, begin at the sitting pose's arm: the solution then keeps a natural posture
+    rest = [SITTING_POSE[n] for n in ARM_JOINTS[arm]]
+    starts = [np.asarray(rest if q0 is None else q0, dtype=float)]
     if not local:
         grid, positions = _seeds(arm)
         d = positions - target
