@@ -15,7 +15,7 @@ from app import tablet_space
 from robot.gesture import HOVER_HEIGHT_M, plan_touch
 from robot.ik import REACH_TOL_M, solve_arm
 from robot.model import ARM_JOINTS, SITTING_POSE, DarwinModel
-from robot.scene import Scene, default_scene
+from robot.scene import Scene, SceneError, default_scene
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
 from web_tablet.screen import MIN_POWER, Screen
@@ -75,7 +75,12 @@ def reach_report(scene: Scene | None = None) -> list[LevelReach]:
 
 
 def run_reach(args) -> int:
-    report = reach_report()
+    try:
+        scene = Scene.load(args.scene) if args.scene else None
+    except (OSError, SceneError) as e:
+        print(f"teachpad robot reach: {e}")
+        return 2
+    report = reach_report(scene)
     if args.json:
         print(json.dumps({"tolerance_m": REACH_TOL_M, "arm": "right", "levels": [asdict(r) for r in report]}, indent=2))
     else:
@@ -91,5 +96,6 @@ def run_reach(args) -> int:
 def register(robot_sub) -> None:
     """Add `reach` to the `teachpad robot` subcommands."""
     p = robot_sub.add_parser("reach", help="is the slingshot pull area of every bundled level within reach?")
+    p.add_argument("--scene", help="a scene file with another tablet pose (default: robot_assets/scene.json)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run_reach)

@@ -6,7 +6,6 @@ import pytest
 
 from app import reach
 from app.cli import main
-from robot.scene import Scene
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
 from web_tablet.screen import DRAG_RADIUS_PX, Screen
@@ -31,17 +30,21 @@ def test_pull_area_spans_full_power_pulls():
     assert np.all(pts[:, 0] <= bird[0] + 1e-9)  # pulls go back, behind the bird
 
 
-def test_a_tablet_moved_away_is_reported_out_of_reach():
-    scene = Scene.load()
-    moved = Scene(**{**scene.__dict__, "tablet": type(scene.tablet)(
-        center=scene.tablet.center + [0.12, 0.0, 0.0], tilt_deg=scene.tablet.tilt_deg,
-        yaw_deg=scene.tablet.yaw_deg, screen_size=scene.tablet.screen_size)})
-    path = bundled_level_paths()[0]
-    r = reach.level_reach(path.stem, Screen.from_level(load_level(path)), moved, reach.DarwinModel())
-    assert not r.reachable and r.worst_error_m > 0.02
-
-
 def test_text_report(capsys):
     assert main(["robot", "reach"]) == 0
     out = capsys.readouterr().out
     assert "worst gap" in out and "reachable" in out and "OUT OF REACH" not in out
+
+
+def test_another_tablet_pose_from_a_scene_file(tmp_path, capsys):
+    from robot.scene import SCENE_PATH
+
+    doc = json.loads(SCENE_PATH.read_text())
+    doc["tablet"]["screen_center"][0] += 0.12   # pushed 12 cm away from Darwin
+    path = tmp_path / "far.json"
+    path.write_text(json.dumps(doc))
+    assert main(["robot", "reach", "--scene", str(path)]) == 1
+    assert "OUT OF REACH" in capsys.readouterr().out
+    path.write_text("{not json")
+    assert main(["robot", "reach", "--scene", str(path)]) == 2
+    assert "far.json:1:2" in capsys.readouterr().out
