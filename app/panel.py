@@ -226,7 +226,7 @@ def cases_table(cases, spec) -> str:
         return "<p><i>No cases yet: play a shot on the tablet.</i></p>"
     prob = [f.name for f in spec.problem if f.type in ("int", "float", "bool", "string")][:4]
     sol = [f.name for f in spec.solution]
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in ["#", *prob, *sol, "score", "source"])
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in ["#", *prob, *sol, "gained", "source"])
     rows = []
     for c in cases:
         cells = [str(c.id)] + [_fmt(c.problem.get(n)) for n in prob] + [_fmt(c.solution.get(n)) for n in sol]
@@ -239,7 +239,7 @@ def cases_table(cases, spec) -> str:
 
 def _fmt(v) -> str:
     if isinstance(v, float):
-        return f"{v:.3g}"
+        return f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}"
     return html.escape(str(v)) if v is not None else "-"
 
 
@@ -282,22 +282,26 @@ def retrieval_png(retrieval, retrieval_all: dict, case_scores: dict[int, float])
             ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved")
         ax.legend(fontsize=7)
     ax.set_xlabel("distance to query")
-    ax.set_ylabel("log(score)")
+    ax.set_ylabel("log10(1 + score)")
     ax.set_title("Last retrieval", fontsize=9)
     return _png(fig)
 
 
 def growth_png(library_size: list, darwin_scores: list) -> np.ndarray:
-    fig = Figure(figsize=PLOT_SIZE)
-    ax = fig.add_subplot()
+    """Cases in the library over session time; Darwin's log score per attempt."""
+    fig = Figure(figsize=(PLOT_SIZE[0], PLOT_SIZE[1] * 1.5))
+    top, bottom = fig.subplots(2, 1)
     if library_size:
-        ax.step(range(1, len(library_size) + 1), [n for _, n in library_size], where="post", label="cases")
-    ax.set_xlabel("event")
-    ax.set_ylabel("cases")
+        times = [t / 60.0 for t, _ in library_size]
+        top.step(times, [n for _, n in library_size], where="post", color="#4a7bd0")
+    top.set_xlabel("session time (min)", fontsize=8)
+    top.set_ylabel("cases", fontsize=8)
+    top.set_title("Case library", fontsize=9)
     if darwin_scores:
-        ax2 = ax.twinx()
-        ax2.plot([a for a, _ in darwin_scores], [math.log10(1 + max(0, v)) for _, v in darwin_scores], "o-",
-                 color="#d04a4a", label="Darwin log(score)")
-        ax2.set_ylabel("Darwin log(score)")
-    ax.set_title("Library size and Darwin's score per attempt", fontsize=9)
+        bottom.plot([a for a, _ in darwin_scores], [math.log10(1 + max(0, v)) for _, v in darwin_scores], "o-",
+                    color="#d04a4a")
+    bottom.set_xlabel("Darwin's attempt", fontsize=8)
+    bottom.set_ylabel("log10(1 + score)", fontsize=8)
+    bottom.set_title("Darwin's score per attempt", fontsize=9)
+    fig.tight_layout()
     return _png(fig)

@@ -139,6 +139,7 @@ class Session:
         self._last_joint_pub = 0.0
         self.first_motion_latency: float | None = None
         self.commit_latency: float | None = None
+        self.history.library_size.append((0.0, learner.library.count("demonstration")))
         self.load_level(0)
 
     # ---- observers ----------------------------------------------------------------------------
