@@ -25,6 +25,7 @@ EMOTIONS = ("happy", "sad", "encouraging", "attentive", "waiting")
 EVENTS = ("teacher_demonstrated", "robot_succeeded", "robot_failed", "teacher_idle", "interrupted", "ask_help")
 MAX_BEHAVIOURS_BYTES = 200_000
 _PEAK = 1.875                 # peak of d/dtau of the minimum-jerk profile
+RETURN_S = 0.8                # from a gesture's last keyframe back to the sitting pose
 
 
 class BehaviourError(ValueError):
@@ -81,6 +82,9 @@ class Behaviours:
         self.model = model or default_model()
         self.rng = random.Random(seed)
         self._last: dict[str, str] = {}
+        for emotion, group in self.data.emotions.items():  # refuse a bad keyframe now, not mid-session
+            for name in group.gestures:
+                self.motion(emotion, name)
 
     def _rule(self, event: str) -> EventRule:
         rule = self.data.events.get(event)
@@ -113,7 +117,8 @@ class Behaviours:
     def motion(self, emotion: str, name: str, current: dict[str, float] | None = None) -> GestureMotion:
         """The keyframes of one gesture resolved to joint angles and timed within the velocity limits;
         it starts at `current` (default: sitting) and ends back in the sitting pose."""
-        frames = [self.resolve(k) for k in self.data.emotions[emotion].gestures[name]]
+        keys = self.data.emotions[emotion].gestures[name]
+        frames = [self.resolve(k, f"emotions.{emotion}.gestures.{name}[{i}]") for i, k in enumerate(keys)]
         start = {**SITTING_POSE, **(current or {})}
         poses, times = [start], [0.0]
         authored = [0.0]
@@ -121,7 +126,7 @@ class Behaviours:
             poses.append({**poses[-1], **key.joints})
             authored.append(key.t)
         poses.append(dict(SITTING_POSE))
-        authored.append(authored[-1] + 0.8)
+        authored.append(authored[-1] + RETURN_S)
         for i in range(1, len(poses)):
             dt = authored[i] - authored[i - 1]
             times.append(times[-1] + max(dt, self._min_duration(poses[i - 1], poses[i])))
@@ -131,19 +136,26 @@ class Behaviours:
         v = self.model.velocity
         return max(abs(b[n] - a[n]) * _PEAK / (v[n] * SPEED_FRACTION) for n in a)
 
-    def resolve(self, key: "RawKeyframe") -> Keyframe:
-        """Turn a keyframe's arm shorthand and gaze target into joint angles."""
+    def resolve(self, key: "RawKeyframe", where: str = "keyframe") -> Keyframe:
+        """Turn a keyframe's arm shorthand and gaze target into joint angles. A gaze (with its offsets)
+        is clipped to the head's range, since it depends on the room; an angle written out of range is
+        an error naming the keyframe."""
         joints: dict[str, float] = {}
         for arm, q in key.arms.items():
             joints.update(zip(ARM_JOINTS[arm], q))
         if key.both is not None:  # the right arm's angles, mirrored onto the left (q_left = -q_right)
             joints.update(zip(ARM_JOINTS["right"], key.both))
             joints.update((mirror_joint(n), -v) for n, v in zip(ARM_JOINTS["right"], key.both))
+        if key.head is not None:
+            joints.update(zip(HEAD_JOINTS, key.head))
+        bad = self.model.limit_violations(joints)
+        if bad:
+            raise BehaviourError(f"{self.data.source}: {where}: outside the joint limits: {'; '.join(bad)}")
         if key.look is not None:
             pan, tilt = look_at(self.scene.world_to_torso(self._look_target(key.look)), self.model)
-            joints.update(head_pan=pan + key.pan_offset, head_tilt=tilt + key.tilt_offset)
-        elif key.head is not None:
-            joints.update(zip(HEAD_JOINTS, key.head))
+            m = self.model
+            joints.update(head_pan=float(np.clip(pan + key.pan_offset, m.lower["head_pan"], m.upper["head_pan"])),
+                          head_tilt=float(np.clip(tilt + key.tilt_offset, m.lower["head_tilt"], m.upper["head_tilt"])))
         return Keyframe(t=key.t, joints=joints)
 
     def _look_target(self, look: str) -> np.ndarray:
@@ -182,6 +194,7 @@ class EventRule:
 class BehaviourData:
     events: dict[str, EventRule]
     emotions: dict[str, EmotionGroup]
+    source: str = "<behaviours>"
 
 
 def _numbers(value, n: int, where: str) -> tuple[float, ...]:
@@ -207,6 +220,8 @@ def _keyframe(doc, where: str) -> RawKeyframe:
     if look not in (None, "teacher", "tablet"):
         raise BehaviourError(f"{where}.look must be 'teacher' or 'tablet', got {look!r}")
     head = _numbers(doc["head"], 2, f"{where}.head") if "head" in doc else None
+    if head is not None and look is not None:
+        raise BehaviourError(f"{where}: give either look or head, not both")
     offsets = [_numbers([doc.get(k, 0.0)], 1, f"{where}.{k}")[0] for k in ("pan_offset", "tilt_offset")]
     return RawKeyframe(t, arms, both, look, head, *offsets)
 
@@ -262,7 +277,7 @@ def load_behaviours(path: Path) -> BehaviourData:
         if not isinstance(speech, list) or not all(isinstance(x, str) and x.strip() for x in speech):
             raise BehaviourError(f"{where}.speech must be a list of lines")
         events[event] = EventRule(emotions={k: float(v) for k, v in w.items()}, speech=list(speech))
-    return BehaviourData(events=events, emotions=emotions)
+    return BehaviourData(events=events, emotions=emotions, source=source)
 
 
 # ---- module-level repertoire for the session ------------------------------------------------------

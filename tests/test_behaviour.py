@@ -152,3 +152,10 @@ def test_speech_and_gesture_asked_separately_belong_to_one_reaction():
     current = dict(SITTING_POSE, head_pan=0.4)
     behaviour.speech_for("interrupted")
     assert behaviour.gesture_for("interrupted", current).sample(0.0)["head_pan"] == pytest.approx(0.4)
+
+
+def test_a_keyframe_outside_the_limits_is_refused_by_name(tmp_path, model):
+    doc = json.loads(BEHAVIOURS_PATH.read_text())
+    doc["emotions"]["sad"]["gestures"]["slump"][0]["both"] = [0.05, -1.2, -1.3]  # the roll limit is -0.68
+    with pytest.raises(BehaviourError, match=r"emotions.sad.gestures.slump\[0\]: outside the joint limits: r_sho_roll"):
+        Behaviours(seed=0, path=_write(tmp_path, doc), model=model)
