@@ -34,7 +34,7 @@ class Panel:
         self._plot_key = None
         self._plot_lock = threading.Lock()
         gui = server.gui
-        gui.configure_theme(control_width="medium", dark_mode=False)
+        gui.configure_theme(control_width="large", dark_mode=False)
         self.status = gui.add_markdown("")
         tabs = gui.add_tab_group()
         with tabs.add_tab("Play"):
@@ -122,7 +122,12 @@ class Panel:
         self.spec_status.content = _errors_md(errors) if errors else "**Spec OK** - Apply to use it."
 
     def _apply(self) -> None:
-        errors = self.session.apply_spec(self.spec_text.value)
+        def done(error):
+            self.spec_status.content = (
+                f"**Not applied:** {html.escape(str(error))}\n\nThe active spec was left in place." if error
+                else f"**Applied.** {self.session.learner.library.count(None)} cases re-encoded, weights retrained.")
+
+        errors = self.session.apply_spec(self.spec_text.value, on_done=done)
         if errors:
             self.spec_status.content = _errors_md(errors) + "\n\nThe active spec was left in place."
         else:

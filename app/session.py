@@ -47,7 +47,7 @@ from app.events import EventBus
 from app.motion import MotionPlayer
 from app.scene import FrameView, GameView
 from app.worker import LearnerThread
-from web_tablet.level import load_level
+from web_tablet.level import LevelError, load_level
 from web_tablet.packets import ShotResultPacket, StatePacket, TouchPacket, parse_packet
 from web_tablet.screen import DRAG_RADIUS_PX, TOUCH_RADIUS_PX
 from web_tablet.tablet import DEFAULT_SAMPLE_HZ, Tablet
@@ -166,9 +166,14 @@ class Session:
         with self.lock:
             if not 0 <= index < len(self.levels):
                 raise ValueError(f"level index {index} not in 0..{len(self.levels) - 1}")
+            try:
+                level = load_level(self.levels[index])
+            except LevelError as e:  # a bad --levels file: say where, keep playing the current level
+                if self.tablet is None:
+                    raise ValueError(str(e)) from None
+                return self._error("level", e)
             self._abort_darwin(say=False)
             self.level_index = index
-            level = load_level(self.levels[index])
             if self.tablet is None:
                 self.tablet = Tablet(level, index, sample_hz=self.sample_hz)
             else:
@@ -262,6 +267,8 @@ class Session:
                 self.note("tablet", f"drag refused: {touch.reason}")
             return
         self.phase = "flying"
+        who = {"teacher": "teacher", "robot": "Darwin"}[source]
+        self.note(who, f"shot at {touch.angle:.0f} degrees, power {touch.power:.2f}")
         if source == "teacher":
             self._acquire(state_xml, touch_xml, touch, released)
         else:

@@ -150,6 +150,7 @@ def test_spec_applied_live_and_bad_spec_refused(station):
         wait_until(client, lambda: ws.panel.spec_text.value == fewer, "the edited spec on the server")
         client.click("Apply")
         applied = events.wait("/learner/spec")[0]
+        wait_until(client, lambda: client.any_markdown("**Applied.**"), "the panel saying it is applied")
         assert applied["re_encoded"] >= 1 and "birdsLeft" not in applied["xml"]
         assert "birdsLeft" not in [f.name for f in s.learner.spec.problem]
         assert s.spec_text == fewer

@@ -178,8 +178,7 @@ def test_spec_editor_applies(browser, station):
         page.get_by_role("button", name="Apply").click()
         wait(lambda: "birdsLeft" not in [f.name for f in station.session.learner.spec.problem],
              what="the spec applied")
-        page.wait_for_function("() => document.body.innerText.includes('Applying') || "
-                               "document.body.innerText.includes('re-encoded')", timeout=30_000)
+        page.wait_for_function("() => document.body.innerText.includes('cases re-encoded')", timeout=30_000)
         editor.fill("<taskSpec>")
         page.get_by_role("button", name="Apply").click()
         page.wait_for_function("() => document.body.innerText.includes('The spec has errors')", timeout=30_000)

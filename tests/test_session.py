@@ -136,3 +136,14 @@ def test_unknown_mode_is_refused(make_session):
 
 def test_servers_listen_on_loopback_unless_asked():
     assert DEFAULT_HOST == "127.0.0.1"
+
+
+def test_a_bad_level_file_keeps_the_current_level(make_session, tmp_path):
+    s = make_session(level=1)
+    bad = tmp_path / "broken.xml"
+    bad.write_text("<Level><Camera x='0' y='0'></Level>")
+    s.levels.append(bad)
+    before = s.tablet.level
+    s.load_level(len(s.levels) - 1)
+    assert s.tablet.level is before and s.level_index == 1
+    assert s.last_error.startswith("level: ") and "broken.xml" in s.last_error
