@@ -27,13 +27,13 @@
   </link>
   <link name="head">
     <inertial><origin xyz="-0.0199 0 0.02" rpy="0 0 0"/><mass value="0.158"/><inertia ixx="0.0001949" ixy="0" ixz="0" iyy="0.0002762" iyz="0" izz="0.0002853"/></inertial>
-    <visual><origin xyz="-0.012 0 0.022" rpy="0 1.57079633 0"/><geometry><cylinder radius="0.042" length="0.018"/></geometry><material name="cover"/></visual>
+    <visual><origin xyz="-0.012 0 0.022" rpy="0 1.5708 0"/><geometry><cylinder radius="0.042" length="0.018"/></geometry><material name="cover"/></visual>
     <visual><origin xyz="-0.021 0 0.022" rpy="0 0 0"/><geometry><sphere radius="0.042"/></geometry><material name="cover"/></visual>
     <visual><origin xyz="-0.003 0 0.022" rpy="0 0 0"/><geometry><sphere radius="0.0405"/></geometry><material name="face"/></visual>
     <visual><origin xyz="0.012 0 0.005" rpy="0 0 0"/><geometry><box size="0.03 0.074 0.03"/></geometry><material name="cover"/></visual>
-    <visual><origin xyz="0.034 0.021 0.0344" rpy="0 1.57079633 0"/><geometry><cylinder radius="0.0085" length="0.006"/></geometry><material name="eye"/></visual>
-    <visual><origin xyz="0.034 -0.021 0.0344" rpy="0 1.57079633 0"/><geometry><cylinder radius="0.0085" length="0.006"/></geometry><material name="eye"/></visual>
-    <visual><origin xyz="0.0332 0 0.0344" rpy="0 1.57079633 0"/><geometry><cylinder radius="0.0055" length="0.006"/></geometry><material name="lens"/></visual>
+    <visual><origin xyz="0.034 0.021 0.0344" rpy="0 1.5708 0"/><geometry><cylinder radius="0.0085" length="0.006"/></geometry><material name="eye"/></visual>
+    <visual><origin xyz="0.034 -0.021 0.0344" rpy="0 1.5708 0"/><geometry><cylinder radius="0.0085" length="0.006"/></geometry><material name="eye"/></visual>
+    <visual><origin xyz="0.0332 0 0.0344" rpy="0 1.5708 0"/><geometry><cylinder radius="0.0055" length="0.006"/></geometry><material name="lens"/></visual>
     <visual><origin xyz="0.024 0 0.057" rpy="0 0 0"/><geometry><sphere radius="0.005"/></geometry><material name="forehead"/></visual>
   </link>
   <link name="camera">
@@ -47,7 +47,7 @@
   <joint name="camera_fixed" type="fixed"><parent link="head"/><child link="camera"/><origin xyz="0.0332 0 0.0344" rpy="0 0 0"/></joint>
   <link name="r_shoulder">
     <inertial><origin xyz="0 -0.0177 -0.007" rpy="0 0 0"/><mass value="0.0259"/><inertia ixx="6.173e-06" ixy="0" ixz="0" iyy="7.824e-06" iyz="0" izz="7.091e-06"/></inertial>
-    <visual><origin xyz="0 -0.0155 -0.0065" rpy="0.785398163 0 0"/><geometry><box size="0.044 0.027 0.022"/></geometry><material name="frame"/></visual>
+    <visual><origin xyz="0 -0.0155 -0.0065" rpy="0.785398 0 0"/><geometry><box size="0.044 0.027 0.022"/></geometry><material name="frame"/></visual>
   </link>
   <link name="r_upper_arm">
     <inertial><origin xyz="0.0027 -0.0028 -0.031" rpy="0 0 0"/><mass value="0.1684"/><inertia ixx="0.0001537" ixy="0" ixz="0" iyy="0.0001605" iyz="0" izz="6.62e-05"/></inertial>
@@ -74,7 +74,7 @@
   <joint name="r_hand_tip_fixed" type="fixed"><parent link="r_lower_arm"/><child link="r_hand_tip"/><origin xyz="-0.016 -0.008 -0.129" rpy="0 0 0"/></joint>
   <link name="l_shoulder">
     <inertial><origin xyz="0 0.0177 -0.007" rpy="0 0 0"/><mass value="0.0259"/><inertia ixx="6.173e-06" ixy="0" ixz="0" iyy="7.824e-06" iyz="0" izz="7.091e-06"/></inertial>
-    <visual><origin xyz="0 0.0155 -0.0065" rpy="-0.785398163 0 0"/><geometry><box size="0.044 0.027 0.022"/></geometry><material name="frame"/></visual>
+    <visual><origin xyz="0 0.0155 -0.0065" rpy="-0.785398 0 0"/><geometry><box size="0.044 0.027 0.022"/></geometry><material name="frame"/></visual>
   </link>
   <link name="l_upper_arm">
     <inertial><origin xyz="0.0027 0.0028 -0.031" rpy="0 0 0"/><mass value="0.1684"/><inertia ixx="0.0001537" ixy="0" ixz="0" iyy="0.0001605" iyz="0" izz="6.62e-05"/></inertial>
