@@ -2,7 +2,7 @@
 Foxglove *Layouts -> Import from file...* and open a `logs/*.mcap`.
 
 Panels: a 3D view of Darwin (URDF layer reading this machine's `robot_assets/darwin.urdf`, posed by
-`/tf`), plots of the case library's growth and of Darwin's scores (`/learner/metrics`), the learned
+`/tf`; the recording's own `/robot/model` shows the same geometry without the file: toggle it on), plots of the case library's growth and of Darwin's scores (`/learner/metrics`), the learned
 weights (`/learner/weights`), state transitions of his emotion and of the session's events, and raw
 views of the last retrieval and the last touch. Generated from `app.recorder_topics`, so the topic and
 field names cannot drift from what the recorder writes.
@@ -38,7 +38,7 @@ def foxglove_layout(urdf_path: str | Path) -> dict:
     config = {
         "3D!darwin": {"followTf": WORLD_FRAME, "followMode": "follow-none",
                       "scene": {"meshUpAxis": "z_up", "transforms": {"showLabel": False, "axisScale": 0.3}},
-                      "transforms": {}, "topics": {"/tf": {"visible": True}},
+                      "transforms": {}, "topics": {"/tf": {"visible": True}, "/robot/model": {"visible": False}},
                       "layers": {"floor": grid, "darwin": urdf},
                       "cameraState": {"perspective": True, "distance": 1.6, "phi": 60, "thetaOffset": 200,
                                       "target": [0.2, 0, 0.5], "targetOffset": [0, 0, 0],

@@ -354,7 +354,7 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     settings as metadata, record the robot description and the session's current mode, and subscribe
     to its events. `room` (robot.scene.Scene) places Darwin's torso in the world for `/tf`. The caller
     closes the recorder after `session.close()` (so every event is delivered first)."""
-    from app.recorder_tf import RobotStream, RobotTransforms, robot_description
+    from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model
     from app.replay import LIBRARY_ATTACHMENT, SPEC_ATTACHMENT, learner_metadata, library_snapshot
     from robot.model import URDF_PATH
 
@@ -366,7 +366,9 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
         attachments.append(Attachment(LIBRARY_ATTACHMENT, snapshot, "application/json"))
     recorder = start_recording(logs_dir, session_id, metadata={"learner": learner_metadata(learner)},
                                attachments=attachments, recover=recover, shutdown_handlers=False)
-    recorder.record("/robot_description", robot_description(URDF_PATH.read_bytes()))
+    urdf = URDF_PATH.read_bytes()
+    recorder.record("/robot_description", robot_description(urdf))
+    recorder.record("/robot/model", robot_model(urdf, recorder.now_ns()))
     recorder.record("/session/event", {"event": "session_start", "details": {
         "library": str(learner.library.path), "cases": learner.library.count(None)}})
     placement = (room.robot_rotation, room.robot_position) if room is not None else None

@@ -27,6 +27,64 @@ def stamp(t_ns: int) -> dict:
     return {"sec": t_ns // 1_000_000_000, "nsec": t_ns % 1_000_000_000}
 
 
+def robot_model(urdf: bytes, t_ns: int) -> dict:
+    """`/robot/model`: the URDF's primitive geometry as a `foxglove.SceneUpdate`, one entity per link,
+    locked to the link's frame, so Foxglove's 3D panel shows Darwin from the recording alone."""
+    from lxml import etree
+
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False)
+    if len(urdf) > MAX_URDF_BYTES:
+        raise ValueError(f"URDF of {len(urdf)} bytes is over the {MAX_URDF_BYTES}-byte limit")
+    root = etree.fromstring(urdf, parser)
+    colours = {m.get("name"): m.find("color").get("rgba") for m in root.findall("material")
+               if m.find("color") is not None}
+    entities = []
+    for link in root.findall("link"):
+        shapes = {"cubes": [], "spheres": [], "cylinders": []}
+        for visual in link.findall("visual"):
+            _add_visual(visual, colours, shapes)
+        if any(shapes.values()):
+            entities.append({"timestamp": stamp(t_ns), "frame_id": link.get("name"), "id": link.get("name"),
+                             "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True, "metadata": [],
+                             "arrows": [], "lines": [], "triangles": [], "texts": [], "models": [], **shapes})
+    return {"deletions": [], "entities": entities}
+
+
+MAX_URDF_BYTES = 2_000_000
+
+
+def _numbers(text: str | None, n: int, default: float = 0.0) -> list[float]:
+    values = [float(v) for v in (text or "").split()]
+    return values if len(values) == n else [default] * n
+
+
+def _add_visual(visual, colours: dict, shapes: dict) -> None:
+    origin = visual.find("origin")
+    xyz = _numbers(origin.get("xyz") if origin is not None else None, 3)
+    rpy = _numbers(origin.get("rpy") if origin is not None else None, 3)
+    qx, qy, qz, qw = (float(v) for v in pin.Quaternion(pin.rpy.rpyToMatrix(*rpy)).coeffs())
+    pose = {"position": dict(zip("xyz", xyz)), "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}
+    material = visual.find("material")
+    rgba = None
+    if material is not None:
+        colour = material.find("color")
+        rgba = colour.get("rgba") if colour is not None else colours.get(material.get("name"))
+    color = dict(zip("rgba", _numbers(rgba, 4, 0.8)))
+    geometry = visual.find("geometry")
+    box, sphere, cylinder = (geometry.find(tag) if geometry is not None else None
+                             for tag in ("box", "sphere", "cylinder"))
+    if box is not None:
+        size = _numbers(box.get("size"), 3)
+        shapes["cubes"].append({"pose": pose, "size": dict(zip("xyz", size)), "color": color})
+    elif sphere is not None:
+        d = 2 * float(sphere.get("radius", 0))
+        shapes["spheres"].append({"pose": pose, "size": {"x": d, "y": d, "z": d}, "color": color})
+    elif cylinder is not None:  # URDF and Foxglove cylinders both run along z
+        d = 2 * float(cylinder.get("radius", 0))
+        shapes["cylinders"].append({"pose": pose, "size": {"x": d, "y": d, "z": float(cylinder.get("length", 0))},
+                                    "bottom_scale": 1.0, "top_scale": 1.0, "color": color})
+
+
 def robot_description(urdf: bytes) -> dict:
     """The `/robot_description` payload: the URDF embedded (its geometry is primitives, no meshes)."""
     return {"url": "", "format": "urdf", "data": base64.b64encode(urdf).decode("ascii")}

@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 
 from app.log_reader import read_log
 from app.recorder import Attachment, Recorder, log_path, start_recording
-from app.recorder_tf import RobotStream, RobotTransforms, robot_description
+from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model
 from app.recorder_topics import TOPICS
 from robot.model import SITTING_POSE, URDF_PATH, DarwinModel
 
@@ -64,6 +64,7 @@ def example_payloads() -> dict[str, dict]:
         "/robot/joint_states": tr.joint_states(SITTING_POSE, t),
         "/tf": tr.frame_transforms(SITTING_POSE, t),
         "/robot_description": robot_description(URDF_PATH.read_bytes()),
+        "/robot/model": robot_model(URDF_PATH.read_bytes(), t),
     }
 
 
@@ -289,3 +290,27 @@ def test_attach_recorder_records_what_the_session_publishes(tmp_path):
     assert topics == ["/session/mode", "/robot/joint_states", "/tf", "/learner/case_added", "/learner/metrics"]
     joints = next(read_log(path).log_messages({"/robot/joint_states"})).payload["joints"]
     assert {j["name"]: j["position"] for j in joints} == pytest.approx(SITTING_POSE)
+
+
+def test_robot_model_is_the_urdf_geometry_on_the_link_frames():
+    from lxml import etree
+
+    msg = robot_model(URDF_PATH.read_bytes(), 5)
+    root = etree.fromstring(URDF_PATH.read_bytes())
+    by_link = {e["frame_id"]: e for e in msg["entities"]}
+    for link in root.findall("link"):
+        visuals = link.findall("visual")
+        e = by_link.get(link.get("name"))
+        assert len(visuals) == (0 if e is None else len(e["cubes"]) + len(e["spheres"]) + len(e["cylinders"]))
+    head = by_link["head"]
+    assert all(e["frame_locked"] for e in msg["entities"])
+    sphere = head["spheres"][0]
+    assert sphere["size"] == {"x": 0.084, "y": 0.084, "z": 0.084}
+    assert sphere["pose"]["position"] == {"x": -0.021, "y": 0.0, "z": 0.022}
+    cylinder = head["cylinders"][0]  # rpy 0 1.5708 0: a quarter turn about y
+    q = cylinder["pose"]["orientation"]
+    assert q["y"] == pytest.approx(math.sin(1.5708 / 2), abs=1e-5) and q["x"] == q["z"] == pytest.approx(0.0)
+    assert q["w"] == pytest.approx(math.cos(1.5708 / 2), abs=1e-5)
+    assert {c["color"]["b"] for c in by_link["head"]["cylinders"]} >= {1.0}  # the blue eyes
+    with pytest.raises(ValueError, match="over the"):
+        robot_model(b" " * 3_000_000, 0)
