@@ -48,7 +48,7 @@ def serve(args) -> int:
             raise ValueError(f"-k {args.k}: must be at least 1")
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
                          args.udp, peer, logs_dir=None if args.no_record else args.logs)
-    except ValueError as e:
+    except (ValueError, OSError) as e:  # bad arguments, an unreadable file, a port in use
         print(f"teachpad serve: {e}")
         return 2
     ws.start()

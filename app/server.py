@@ -61,13 +61,15 @@ class Workstation:
         `logs_dir`: record the session there (app.recorder), None: no recording."""
         from learner.core import Learner
         from learner.library import CaseLibrary
+        from learner.spec import parse_spec
         from robot.model import URDF_PATH
         from robot.scene import default_scene
 
         spec_path = spec_path or default_spec_path()
         spec_text = spec_path.read_text(encoding="utf-8")
         room = default_scene()
-        learner = Learner(spec_text, CaseLibrary(library_path, TASK), strategy, k, auto_fit=False)
+        spec = parse_spec(spec_text, source=str(spec_path))  # errors name the file: FILE:LINE:COL
+        learner = Learner(spec, CaseLibrary(library_path, TASK), strategy, k, auto_fit=False)
         self.session = Session(levels or level_paths(None), learner, MotionPlayer(room),
                                settings=settings, spec_text=spec_text)
         self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None

@@ -1,0 +1,74 @@
+"""`teachpad serve` as a user starts it: a real process, its printed URL, a client, Ctrl-C."""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+
+import pytest
+
+from viser_client import ViserTestClient
+
+
+def _start(tmp_path, *extra):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", "0", "--no-record",
+                             "--library", str(tmp_path / "lib.sqlite"), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+
+
+def _url(proc, timeout=60.0) -> str:
+    found = {}
+
+    def read():
+        for line in proc.stdout:
+            m = re.search(r"workstation is at (http://127\.0\.0\.1:(\d+))", line)
+            if m:
+                found["url"] = m.group(1)
+                return
+
+    t = threading.Thread(target=read, daemon=True)
+    t.start()
+    t.join(timeout)
+    assert "url" in found, "no URL printed"
+    return found["url"]
+
+
+def test_serve_prints_a_loopback_url_and_stops_on_ctrl_c(tmp_path):
+    proc = _start(tmp_path)
+    try:
+        url = _url(proc)
+        with ViserTestClient(int(url.rsplit(":", 1)[1])) as client:
+            client.gui_uuid("Darwin, your turn")
+            assert client.wait_for(lambda: client.node("/tablet/screen"), what="the tablet")
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--levels", "no/such/level.xml"], "--levels no/such/level.xml: no such file or folder"),
+    (["-k", "0"], "-k 0: must be at least 1"),
+    (["--udp", "9999", "--udp-peer", "nowhere"], "--udp-peer: expected HOST:PORT"),
+])
+def test_serve_refuses_bad_arguments(tmp_path, args, message):
+    done = subprocess.run([sys.executable, "-m", "app", "serve", "--port", "0", "--no-record",
+                           "--library", str(tmp_path / "lib.sqlite"), *args],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and message in done.stdout
+    assert not (tmp_path / "lib.sqlite").exists(), "bad arguments must change nothing"
+
+
+def test_a_bad_spec_file_is_refused_with_its_place(tmp_path):
+    spec = tmp_path / "spec.xml"
+    spec.write_text("<taskSpec name='x'>\n  <problem packet='state'>\n</taskSpec>\n")
+    done = subprocess.run([sys.executable, "-m", "app", "serve", "--port", "0", "--no-record",
+                           "--library", str(tmp_path / "lib.sqlite"), "--spec", str(spec)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert re.search(r"spec\.xml:\d+:\d+: ", done.stdout), done.stdout
