@@ -38,7 +38,8 @@ def foxglove_layout(urdf_path: str | Path) -> dict:
     config = {
         "3D!darwin": {"followTf": WORLD_FRAME, "followMode": "follow-none",
                       "scene": {"meshUpAxis": "z_up", "transforms": {"showLabel": False, "axisScale": 0.3}},
-                      "transforms": {}, "topics": {"/tf": {"visible": True}, "/robot/model": {"visible": False}},
+                      "transforms": {}, "topics": {"/tf": {"visible": True}, "/robot/model": {"visible": False},
+                                                  "/scene/room": {"visible": True}},
                       "layers": {"floor": grid, "darwin": urdf},
                       "cameraState": {"perspective": True, "distance": 1.6, "phi": 60, "thetaOffset": 200,
                                       "target": [0.2, 0, 0.5], "targetOffset": [0, 0, 0],

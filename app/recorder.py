@@ -354,7 +354,7 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     settings as metadata, record the robot description and the session's current mode, and subscribe
     to its events. `room` (robot.scene.Scene) places Darwin's torso in the world for `/tf`. The caller
     closes the recorder after `session.close()` (so every event is delivered first)."""
-    from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model
+    from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model, room_model
     from app.replay import LIBRARY_ATTACHMENT, SPEC_ATTACHMENT, learner_metadata, library_snapshot
     from robot.model import URDF_PATH
 
@@ -369,6 +369,8 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     urdf = URDF_PATH.read_bytes()
     recorder.record("/robot_description", robot_description(urdf))
     recorder.record("/robot/model", robot_model(urdf, recorder.now_ns()))
+    if room is not None:
+        recorder.record("/scene/room", room_model(room, recorder.now_ns()))
     recorder.record("/session/event", {"event": "session_start", "details": {
         "library": str(learner.library.path), "cases": learner.library.count(None)}})
     placement = (room.robot_rotation, room.robot_position) if room is not None else None

@@ -51,6 +51,26 @@ def robot_model(urdf: bytes, t_ns: int) -> dict:
 
 
 MAX_URDF_BYTES = 2_000_000
+SCREEN_COLOUR = {"r": 0.55, "g": 0.78, "b": 0.95, "a": 1.0}
+SCREEN_THICKNESS_M = 0.001
+
+
+def room_model(room, t_ns: int) -> dict:
+    """`/scene/room`: the room's boxes (table, chair, tablet) and the tablet's screen, in `world`."""
+    def cube(center, wxyz, size, color):
+        w, x, y, z = (float(v) for v in wxyz)
+        return {"pose": {"position": dict(zip("xyz", map(float, center))),
+                         "orientation": {"x": x, "y": y, "z": z, "w": w}},
+                "size": dict(zip("xyz", map(float, size))), "color": color}
+
+    cubes = [cube(b.center, b.wxyz, b.size, {**dict(zip("rgb", b.color)), "a": 1.0}) for b in room.boxes()]
+    t = room.tablet
+    screen_centre = t.center + t.normal * SCREEN_THICKNESS_M  # just above the tablet body
+    cubes.append(cube(screen_centre, t.wxyz, (*t.screen_size, SCREEN_THICKNESS_M), SCREEN_COLOUR))
+    return {"deletions": [], "entities": [{
+        "timestamp": stamp(t_ns), "frame_id": WORLD_FRAME, "id": "room", "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": True, "metadata": [], "arrows": [], "lines": [], "triangles": [], "texts": [],
+        "models": [], "cubes": cubes, "spheres": [], "cylinders": []}]}
 
 
 def _numbers(text: str | None, n: int, default: float = 0.0) -> list[float]:

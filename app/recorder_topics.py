@@ -54,6 +54,17 @@ _PRIMITIVE = {"type": "object", "description": "a foxglove cube, sphere or cylin
               "required": ["pose", "size", "color"]}
 
 
+_SCENE_UPDATE = {
+    "title": "foxglove.SceneUpdate", "description": "Geometry for Foxglove's 3D panel.", "type": "object",
+    "properties": {"deletions": {"type": "array", "items": {"type": "object"}}, "entities": {"type": "array", "items": {
+        "title": "foxglove.SceneEntity", "type": "object",
+        "properties": {"timestamp": _TIME, "frame_id": _STR, "id": _STR, "frame_locked": _BOOL,
+                       "lifetime": {"type": "object", "title": "duration", "properties": {"sec": _INT, "nsec": _INT}},
+                       **{kind: {"type": "array", "items": _PRIMITIVE} for kind in ("cubes", "spheres", "cylinders")}},
+        "required": ["timestamp", "frame_id", "id", "lifetime", "frame_locked", "cubes", "spheres", "cylinders"]}}},
+    "required": ["deletions", "entities"]}
+
+
 def _own(name: str, description: str, properties: dict, required: list[str]) -> dict:
     return {"title": f"{SCHEMA_PACKAGE}.{name}", "description": description, "type": "object",
             "properties": properties, "required": required}
@@ -159,19 +170,9 @@ _TOPICS = [
             "required": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"]})},
         "required": ["transforms"]},
         False, "world -> torso and parent link -> child link for every URDF joint, with each joint state"),
-    Topic("/robot/model", {
-        "title": "foxglove.SceneUpdate", "description": "Darwin's link geometry, locked to the link frames.",
-        "type": "object",
-        "properties": {"deletions": _list({"type": "object"}), "entities": _list({
-            "title": "foxglove.SceneEntity", "type": "object",
-            "properties": {"timestamp": _TIME, "frame_id": _STR, "id": _STR, "frame_locked": _BOOL,
-                           "lifetime": {"type": "object", "title": "duration",
-                                        "properties": {"sec": _INT, "nsec": _INT}},
-                           **{kind: _list(_PRIMITIVE) for kind in ("cubes", "spheres", "cylinders")}},
-            "required": ["timestamp", "frame_id", "id", "lifetime", "frame_locked", "cubes", "spheres",
-                         "cylinders"]})},
-        "required": ["deletions", "entities"]},
-        False, "the URDF's boxes, spheres and cylinders once at start, one entity per link frame"),
+    Topic("/robot/model", _SCENE_UPDATE, False,
+          "the URDF's boxes, spheres and cylinders once at start, one entity per link frame"),
+    Topic("/scene/room", _SCENE_UPDATE, False, "table, chair, tablet and its screen once at start, in `world`"),
     Topic("/robot_description", {
         "title": "foxglove.RobotDescription", "description": "Darwin's URDF, embedded.", "type": "object",
         "properties": {"url": _STR, "format": _STR,

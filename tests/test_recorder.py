@@ -13,7 +13,8 @@ from mcap.reader import make_reader
 
 from app.log_reader import read_log
 from app.recorder import Attachment, Recorder, log_path, start_recording
-from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model
+from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model, room_model
+from robot.scene import default_scene
 from app.recorder_topics import TOPICS
 from robot.model import SITTING_POSE, URDF_PATH, DarwinModel
 
@@ -65,6 +66,7 @@ def example_payloads() -> dict[str, dict]:
         "/tf": tr.frame_transforms(SITTING_POSE, t),
         "/robot_description": robot_description(URDF_PATH.read_bytes()),
         "/robot/model": robot_model(URDF_PATH.read_bytes(), t),
+        "/scene/room": room_model(default_scene(), t),
     }
 
 
