@@ -182,3 +182,41 @@ def test_two_clients_share_one_world(station):
         normal = ws.scene.pose.normal
         offset = np.array(observer.camera["position"]) - np.array(observer.camera["look_at"])
         assert np.dot(offset / np.linalg.norm(offset), normal) > 0.999  # square onto the screen
+
+
+def test_library_export_clear_new_and_open(station, tmp_path):
+    ws, s = station, station.session
+    events = Events(s)
+    with connect(ws) as client:
+        teacher_drag(client, ws)
+        events.wait("/learner/case_added")
+        csv_path = tmp_path / "cases.csv"
+        client.set_value("CSV file", str(csv_path))
+        wait_until(client, lambda: ws.panel.export_path.value == str(csv_path), "the CSV path on the server")
+        client.click("Export CSV")
+        events.wait("/session/event", event="library")
+        assert len(csv_path.read_text().strip().splitlines()) == 2   # header + the one case
+
+        yes = client.gui_uuid("Yes, delete every case")
+        assert client.gui_props(yes).get("visible") is False
+        client.click("Clear library")
+        wait_until(client, lambda: client.gui_props(yes).get("visible"), "the confirmation")
+        assert s.learner.library.count("demonstration") == 1   # nothing deleted before confirming
+        client.click("Yes, delete every case")
+        events.wait("/session/event", count=2, event="library")
+        assert s.learner.library.count("demonstration") == 0
+
+        missing = tmp_path / "missing.sqlite"
+        client.set_value("Library file", str(missing))
+        wait_until(client, lambda: ws.panel.library_path.value == str(missing), "the path on the server")
+        client.click("Open library")
+        wait_until(client, lambda: "no such library file" in s.last_error, "the refusal")
+        assert s.learner.library.path == tmp_path / "library.sqlite" and not missing.exists()
+
+        other = tmp_path / "other.sqlite"
+        client.set_value("Library file", str(other))
+        wait_until(client, lambda: ws.panel.library_path.value == str(other), "the path on the server")
+        client.click("New library")
+        events.wait("/session/event", count=3, event="library")
+        assert s.learner.library.path == other and other.exists()
+        wait_until(client, lambda: client.any_markdown("other.sqlite"), "the new library in the panel")
