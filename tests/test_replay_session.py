@@ -19,6 +19,7 @@ from app.session import Session, Settings
 from learner.core import Learner
 from learner.library import CaseLibrary
 from robot.scene import default_scene
+from viser_client import ViserTestClient
 from web_tablet.levels import bundled_level_paths
 
 DT = 1 / 30
@@ -103,8 +104,6 @@ def _free_port() -> int:
 
 @pytest.mark.slow  # about 10 s: a real server, a real session in (sped-up) real time
 def test_a_session_through_the_websocket_client_replays_to_the_same_library(tmp_path):
-    from viser_client import ViserTestClient
-
     library_path = tmp_path / "library.sqlite"
     ws = Workstation(port=_free_port(), library_path=library_path,
                      settings=Settings(turn_after_demo=False, ask_for_help=False),
@@ -135,15 +134,6 @@ def test_a_session_through_the_websocket_client_replays_to_the_same_library(tmp_
     report = replay_matches(ws.recorder.path, library_path, weights)
     assert report["demonstrations"] == 2 and report["trials"] == trials == 2
 
-
-@pytest.fixture(autouse=True)
-def _client_on_path(monkeypatch):
-    import sys
-    from pathlib import Path
-
-    monkeypatch.syspath_prepend(str(Path(__file__).parent))
-    yield
-    sys.modules.pop("viser_client", None)
 
 
 def test_what_the_session_publishes_validates_against_the_schemas(tmp_path):
