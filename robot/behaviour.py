@@ -7,7 +7,6 @@ and never repeat back to back. The data lives in `robot_assets/behaviours.json`.
 from __future__ import annotations
 
 import functools
-import json
 import random
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import robot_assets
+from robot.datafile import load_json
 from robot.gesture import SPEED_FRACTION, min_jerk
 from robot.ik import default_model, look_at
 from robot.model import ARM_JOINTS, HEAD_JOINTS, SITTING_POSE, DarwinModel, mirror_joint
@@ -229,15 +229,7 @@ def _keyframe(doc, where: str) -> RawKeyframe:
 @functools.lru_cache(maxsize=None)
 def load_behaviours(path: Path) -> BehaviourData:
     source = str(path)
-    data = Path(path).read_bytes()
-    if len(data) > MAX_BEHAVIOURS_BYTES:
-        raise BehaviourError(f"{source}: larger than {MAX_BEHAVIOURS_BYTES} bytes")
-    try:
-        doc = json.loads(data.decode("utf-8"))
-    except json.JSONDecodeError as e:
-        raise BehaviourError(f"{source}:{e.lineno}:{e.colno}: {e.msg}") from None
-    except UnicodeDecodeError as e:
-        raise BehaviourError(f"{source}: not UTF-8 ({e.reason} at byte {e.start})") from None
+    doc = load_json(path, MAX_BEHAVIOURS_BYTES, BehaviourError)
     if not isinstance(doc, dict) or not isinstance(doc.get("emotions"), dict) or not isinstance(doc.get("events"), dict):
         raise BehaviourError(f"{source}: needs objects 'events' and 'emotions'")
     emotions = {}

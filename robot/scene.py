@@ -7,13 +7,13 @@ follows from the sitting pose (soles flat on the floor).
 from __future__ import annotations
 
 import functools
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 import robot_assets
+from robot.datafile import load_json
 from robot.model import SITTING_POSE, DarwinModel
 from robot.tablet import TabletPose, rot_z, rotation_to_wxyz
 
@@ -150,15 +150,7 @@ def _field(doc: dict, dotted: str, source: str, n: int | None = None):
 
 def _load_scene(path: Path) -> Scene:
     source = str(path)
-    data = path.read_bytes()
-    if len(data) > MAX_SCENE_BYTES:
-        raise SceneError(f"{source}: larger than {MAX_SCENE_BYTES} bytes")
-    try:
-        doc = json.loads(data.decode("utf-8"))
-    except json.JSONDecodeError as e:
-        raise SceneError(f"{source}:{e.lineno}:{e.colno}: {e.msg}") from None
-    except UnicodeDecodeError as e:
-        raise SceneError(f"{source}: not UTF-8 ({e.reason} at byte {e.start})") from None
+    doc = load_json(path, MAX_SCENE_BYTES, SceneError)
     if not isinstance(doc, dict):
         raise SceneError(f"{source}: the top level must be an object")
     f = functools.partial(_field, doc, source=source)
