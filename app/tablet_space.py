@@ -11,15 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from robot.tablet import TabletPose
-from web_tablet.screen import SCREEN_H, SCREEN_W
-
-
-def px_to_uv(px) -> tuple[float, float]:
-    return float(px[0]) / SCREEN_W, float(px[1]) / SCREEN_H
-
-
-def uv_to_px(uv) -> tuple[float, float]:
-    return float(uv[0]) * SCREEN_W, float(uv[1]) * SCREEN_H
+from web_tablet.screen import SCREEN_H, SCREEN_W, px_to_uv, uv_to_px  # noqa: F401 (re-exported joins)
 
 
 def px_to_local(pose: TabletPose, px, height: float = 0.0) -> np.ndarray:

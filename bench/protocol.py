@@ -32,7 +32,7 @@ from learner.retrieval import AdaptiveRetriever, KNNRetriever
 from learner.reuse import adapt
 from robot.gesture import plan_touch
 from web_tablet.level import load_level
-from web_tablet.screen import MIN_POWER, SCREEN_H, SCREEN_W
+from web_tablet.screen import MIN_POWER, px_to_uv
 from web_tablet.tablet import Tablet
 
 QUERY_SEED = 7_000_000  # the query states do not depend on the job's seed
@@ -75,7 +75,7 @@ class Reach:
             self.skipped += 1
             return None
         t0 = time.perf_counter()
-        plan = plan_touch((start_px[0] / SCREEN_W, start_px[1] / SCREEN_H), (end_px[0] / SCREEN_W, end_px[1] / SCREEN_H))
+        plan = plan_touch(px_to_uv(start_px), px_to_uv(end_px))
         self.spent += time.perf_counter() - t0
         self.planned += 1
         self.worst_m = max(self.worst_m, plan.worst_error_m)

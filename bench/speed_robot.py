@@ -16,15 +16,11 @@ from robot.model import DarwinModel
 from robot.scene import default_scene
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
-from web_tablet.screen import SCREEN_H, SCREEN_W, Screen
+from web_tablet.screen import Screen, px_to_uv
 
 SECTION = "robot"
 ANGLES = (-60.0, -30.0, 0.0, 20.0, 40.0, 60.0, 85.0)
 POWERS = (0.3, 0.65, 1.0)
-
-
-def _uv(px) -> tuple[float, float]:
-    return float(px[0]) / SCREEN_W, float(px[1]) / SCREEN_H
 
 
 def pull_drags() -> list[tuple[tuple[float, float], tuple[float, float]]]:
@@ -35,7 +31,7 @@ def pull_drags() -> list[tuple[tuple[float, float], tuple[float, float]]]:
         for a in ANGLES:
             for p in POWERS:
                 start, end = screen.drag_for_launch(a, p)
-                drags.append((_uv(start), _uv(end)))
+                drags.append((px_to_uv(start), px_to_uv(end)))
     return drags
 
 

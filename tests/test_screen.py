@@ -87,3 +87,14 @@ def test_gesture_refusals(level):
     assert s.launch_for_drag((bx, by), (float("nan"), by)) == "not-near-bird"
     # a pull longer than the radius is full power, not more
     assert s.launch_for_drag((bx, by), (bx - 5 * DRAG_RADIUS_PX, by))[1] == 1.0
+
+
+def test_px_uv_round_trip_and_corners():
+    from web_tablet.screen import SCREEN_H, SCREEN_W, px_to_uv, uv_to_px
+
+    assert px_to_uv((0, 0)) == (0.0, 0.0)
+    assert px_to_uv((SCREEN_W, SCREEN_H)) == (1.0, 1.0)
+    for px in [(212.5, 540.25), (1023.0, 1.0), (512.0, 384.0)]:
+        u, v = px_to_uv(px)
+        assert 0 <= u <= 1 and 0 <= v <= 1
+        assert uv_to_px((u, v)) == pytest.approx(px, abs=1e-9)

@@ -28,6 +28,16 @@ GROUND_BAND = 1.2            # world units of ground visible below the ground li
 MARGIN_PX = 24.0
 
 
+def px_to_uv(px) -> tuple[float, float]:
+    """Normalised screen coordinates (u right, v down, both in [0, 1] on the screen) of a pixel."""
+    return float(px[0]) / SCREEN_W, float(px[1]) / SCREEN_H
+
+
+def uv_to_px(uv) -> tuple[float, float]:
+    """The pixel at normalised screen coordinates (u, v); the inverse of `px_to_uv`."""
+    return float(uv[0]) * SCREEN_W, float(uv[1]) * SCREEN_H
+
+
 class Refusal(str):
     """Why a drag is not a launch (`not-near-bird`, `too-short`, `backward`)."""
 
