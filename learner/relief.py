@@ -60,8 +60,7 @@ def learned_weights(retriever: Retriever, learn, space, store, n: int) -> Weight
     """A `WeightFit` whose learned features get the weights `learn(D, Y, allowed)` found on the
     library's pairs (fixed-weight features keep theirs), calibrated for g-hat like the F1 learner."""
     wl = retriever.learner
-    anchors, cands = retriever._sample(n, len(space.problem))
-    D, Y = retriever._pair_tensors(space, store, anchors, cands)
+    anchors, cands, D, Y = retriever.pairs(space, store, n)
     if n < 4 or not len(wl.L):
         return wl.equal_fit(D, Y, anchors, cands, n)
     allowed = anchors[:, None] != cands[None, :]

@@ -179,6 +179,11 @@ class Retriever(abc.ABC):
             Y[start:start + len(block)] = space.solution_distances(store, I, J).reshape(len(block), c)
         return D, Y
 
+    def pairs(self, space: FeatureSpace, store: CaseStore, n: int):
+        """(anchors, cands, D, Y) on the store's first n cases: the training pairs of every weight fit."""
+        anchors, cands = self._sample(n, len(space.problem))
+        return (anchors, cands, *self._pair_tensors(space, store, anchors, cands))
+
     @abc.abstractmethod
     def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
         """The weights (and calibration) of this strategy on the store's first n cases."""
@@ -217,8 +222,7 @@ class KNNRetriever(Retriever):
     def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
         if n < 2:
             return WeightFit(weights=self.learner.equal, n_cases=n)
-        anchors, cands = self._sample(n, len(space.problem))
-        D, Y = self._pair_tensors(space, store, anchors, cands)
+        anchors, cands, D, Y = self.pairs(space, store, n)
         return self.learner.equal_fit(D, Y, anchors, cands, n)
 
 
@@ -229,8 +233,7 @@ class AdaptiveRetriever(Retriever):
     def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
         if n < 2:
             return WeightFit(weights=self.learner.equal, n_cases=n)
-        anchors, cands = self._sample(n, len(space.problem))
-        D, Y = self._pair_tensors(space, store, anchors, cands)
+        anchors, cands, D, Y = self.pairs(space, store, n)
         extra = None
         if self.spec.target == "reuse-outcome" and trials is not None:
             extra = reuse_outcome_pairs(space, store, trials)
