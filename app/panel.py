@@ -24,12 +24,29 @@ from app.session import MODE_LABELS, MODES, Session
 
 CASE_ROWS = 25
 PLOT_SIZE = (4.2, 2.6)
+MAX_SPEC_BYTES = 1_000_000
+
+
+def allowed_path(text: str, roots: list[Path], suffix: str) -> Path:
+    """A file path typed into the panel, accepted only inside one of `roots` and with `suffix`: a
+    browser (possibly another machine's, with --host) must not read or write anywhere else."""
+    if not text.strip():
+        raise ValueError("give a file path")
+    path = Path(text.strip()).expanduser()
+    resolved = path.resolve()
+    if resolved.suffix.lower() != suffix:
+        raise ValueError(f"{text}: must be a {suffix} file")
+    if not any(resolved.is_relative_to(r.resolve()) for r in roots):
+        raise ValueError(f"{text}: outside the folders the workstation may use ({', '.join(map(str, roots))})")
+    return resolved
 
 
 class Panel:
-    def __init__(self, server: viser.ViserServer, session: Session, on_tablet_view):
+    def __init__(self, server: viser.ViserServer, session: Session, on_tablet_view, file_roots: list[Path]):
+        """`file_roots`: the folders whose files the panel may load, save, open or export."""
         self.server = server
         self.session = session
+        self.file_roots = list(file_roots)
         self._seen_revision = -1
         self._plot_key = None
         self._plot_lock = threading.Lock()
@@ -98,10 +115,10 @@ class Panel:
         s = self.session
         self.library_info = gui.add_markdown("")
         self.library_path = gui.add_text("Library file", str(s.learner.library.path))
-        gui.add_button("New library").on_click(lambda e: s.library_action("new", self.library_path.value))
-        gui.add_button("Open library").on_click(lambda e: s.library_action("open", self.library_path.value))
+        gui.add_button("New library").on_click(lambda e: self._library("new", self.library_path.value, ".sqlite"))
+        gui.add_button("Open library").on_click(lambda e: self._library("open", self.library_path.value, ".sqlite"))
         self.export_path = gui.add_text("CSV file", str(Path(s.learner.library.path).with_suffix(".csv")))
-        gui.add_button("Export CSV").on_click(lambda e: s.library_action("export", self.export_path.value))
+        gui.add_button("Export CSV").on_click(lambda e: self._library("export", self.export_path.value, ".csv"))
         gui.add_button("Clear library").on_click(lambda e: self._confirm_clear(True))
         self.clear_yes = gui.add_button("Yes, delete every case", color="red", visible=False)
         self.clear_yes.on_click(lambda e: (self._confirm_clear(False), s.library_action("clear")))
@@ -139,22 +156,33 @@ class Panel:
             self.spec_text.value = text
             self._apply()
 
-    def _load_spec(self) -> None:
-        path = Path(self.spec_path.value)
+    def _library(self, action: str, text: str, suffix: str) -> None:
         try:
+            path = allowed_path(text, self.file_roots, suffix)
+        except ValueError as e:
+            self.session.last_error = f"library {action}: {e}"
+            self.session.revision += 1
+            return
+        self.session.library_action(action, str(path))
+
+    def _load_spec(self) -> None:
+        try:
+            path = allowed_path(self.spec_path.value, self.file_roots, ".xml")
+            if path.stat().st_size > MAX_SPEC_BYTES:
+                raise ValueError(f"{path}: larger than {MAX_SPEC_BYTES} bytes")
             self.spec_text.value = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as e:
-            self.spec_status.content = f"**Cannot load** `{html.escape(str(path))}`: {html.escape(str(e))}"
+        except (OSError, ValueError) as e:  # UnicodeDecodeError is a ValueError
+            self.spec_status.content = f"**Cannot load:** {html.escape(str(e))}"
             return
         self._check()
 
     def _save_spec(self) -> None:
-        path = Path(self.spec_path.value)
         try:
+            path = allowed_path(self.spec_path.value, self.file_roots, ".xml")
             path.write_text(self.spec_text.value, encoding="utf-8")
             self.spec_status.content = f"Saved to `{html.escape(str(path))}`."
-        except OSError as e:
-            self.spec_status.content = f"**Cannot save** `{html.escape(str(path))}`: {html.escape(str(e))}"
+        except (OSError, ValueError) as e:
+            self.spec_status.content = f"**Cannot save:** {html.escape(str(e))}"
 
     def _confirm_clear(self, asking: bool) -> None:
         self.clear_yes.visible = asking

@@ -56,9 +56,10 @@ class Workstation:
                  spec_path: Path | None = None, library_path: Path = DEFAULT_LIBRARY,
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
-                 time_scale: float = 1.0, logs_dir: Path | None = None):
+                 time_scale: float = 1.0, logs_dir: Path | None = None, file_roots: list[Path] | None = None):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
-        `logs_dir`: record the session there (app.recorder), None: no recording."""
+        `logs_dir`: record the session there (app.recorder), None: no recording; `file_roots`: the
+        folders the panel may read and write (default: the working folder and the library's)."""
         from learner.core import Learner
         from learner.library import CaseLibrary
         from learner.spec import parse_spec
@@ -77,7 +78,8 @@ class Workstation:
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
-        self.panel = Panel(self.server, self.session, self.set_view)
+        roots = file_roots or [Path.cwd(), Path(library_path).resolve().parent]
+        self.panel = Panel(self.server, self.session, self.set_view, roots)
         self.scene.screen.on_drag("left")(self._on_drag)
         self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
         self.udp = None

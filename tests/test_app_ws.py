@@ -220,3 +220,31 @@ def test_library_export_clear_new_and_open(station, tmp_path):
         events.wait("/session/event", count=3, event="library")
         assert s.learner.library.path == other and other.exists()
         wait_until(client, lambda: client.any_markdown("other.sqlite"), "the new library in the panel")
+
+
+def test_spec_file_save_and_load_only_inside_the_allowed_folders(station, tmp_path):
+    ws, s = station, station.session
+    with connect(ws) as client:
+        saved = tmp_path / "my_spec.xml"
+        client.set_value("Spec file", str(saved))
+        wait_until(client, lambda: ws.panel.spec_path.value == str(saved), "the path on the server")
+        client.click("Save spec")
+        wait_until(client, lambda: saved.exists() and client.any_markdown("Saved to"), "the saved spec")
+        assert saved.read_text() == s.spec_text
+
+        saved.write_text(s.spec_text.replace('k="1"', 'k="3"'))
+        client.click("Load spec")
+        wait_until(client, lambda: 'k="3"' in ws.panel.spec_text.value, "the loaded spec in the editor")
+        wait_until(client, lambda: client.any_markdown("Spec OK"), "the loaded spec checked")
+        assert 'k="3"' not in s.spec_text   # loading fills the editor; only Apply changes the learner
+
+        for outside in ("/etc/hosts", "/etc/teachpad.xml", str(tmp_path / ".." / "elsewhere.xml")):
+            client.set_value("Spec file", outside)
+            wait_until(client, lambda: ws.panel.spec_path.value == outside, "the path on the server")
+            client.click("Load spec")
+            wait_until(client, lambda: client.any_markdown("Cannot load"), "the refusal")
+            shown = client.any_markdown("Cannot load")
+            assert "outside the folders" in shown or "must be a .xml file" in shown
+            ws.panel.spec_status.content = ""
+            wait_until(client, lambda: not client.any_markdown("Cannot load"), "the status cleared")
+        assert 'k="3"' in ws.panel.spec_text.value
