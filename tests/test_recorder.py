@@ -14,9 +14,9 @@ from mcap.reader import make_reader
 from app.log_reader import read_log
 from app.recorder import Attachment, Recorder, log_path, start_recording
 from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model, room_model
-from robot.scene import default_scene
 from app.recorder_topics import TOPICS
 from robot.model import SITTING_POSE, URDF_PATH, DarwinModel
+from robot.scene import default_scene
 
 STATE = ('<state seq="42" time="12.34" level="01-direct" levelIndex="0" attempt="3" score="5500" '
          'birdsLeft="2" pigsLeft="1" phase="aiming"><pigs><pig id="pig0" type="BasicSmall" x="4.0" '
