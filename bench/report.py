@@ -45,7 +45,9 @@ def plot_learning_curves(path: Path, results: list[R.JobResult]) -> None:
     """Darwin's level score (log) against the demonstrations given on that level, one panel per level,
     mean over seeds; a run that stopped carries its last score forward."""
     levels = list(dict.fromkeys(a["level"] for r in results for a in r.attempts))
-    fig, axes = plt.subplots(1, max(1, len(levels)), figsize=(4.2 * max(1, len(levels)), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, max(1, len(levels)), figsize=(4.2 * max(1, len(levels)), 3.6), squeeze=False,
+                             sharey=True)
+    axes[0][0].set_ylim(0, 5.2)  # one scale for every level: log10(1 + score) of a level stays below 5
     for ax, level in zip(axes[0], levels):
         for strategy in strategies_in(results):
             curves = []
