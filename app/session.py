@@ -26,7 +26,9 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
   `/learner/retrieval` (strategy, k, case_ids, distances, weights, confidence, solution),
   `/learner/weights` (weights, n_cases, method), `/learner/spec` (xml, sha256, task, re_encoded)
 - `/session/mode` (mode, level, level_index, strategy, k): mode, level or learner setting changed
-- `/session/event` (event, details): turn, interrupted, help, level-over, library, error, ...
+- `/session/event` (event, details): `turn` (Darwin's starts), `touch_down` (his finger on the screen),
+  `interrupted` (phase), `help` (why he asks), `level_over` (won, score), `library` (action, path,
+  result), `error` (what, message)
 - `/robot/motion` (motion_id, kind, arm, start_px, end_px, joint_names, times, positions,
   touch_down_t, lift_t, cancelled), `/robot/behavior` (event, emotion, speech, gesture),
   `/robot/joint_states` (names, positions; at 30 Hz while moving, 1 Hz at rest)

@@ -98,8 +98,11 @@ def section() -> list[Measurement]:
             out.append(Measurement(SECTION, "server CPU share while playing (shots, Darwin's turns)",
                                    100 * cpu / wall, "%", target="<= 40 %",
                                    note=f"{wall:.0f} s, learner and physics included"))
-            out.append(Measurement(SECTION, "frame (tick + draw + panel), mean while playing",
-                                   1e3 * sum(ws.frame_seconds[-100:]) / max(1, len(ws.frame_seconds[-100:])), "ms"))
+            recent = sorted(ws.frame_seconds)
+            out.append(Measurement(SECTION, "frame (tick + draw + panel) while playing, median",
+                                   1e3 * recent[len(recent) // 2], "ms", note=f"last {len(recent)} frames"))
+            out.append(Measurement(SECTION, "frame (tick + draw + panel) while playing, p95",
+                                   1e3 * recent[int(0.95 * (len(recent) - 1))], "ms", target="< 33 ms"))
             out.append(Measurement(SECTION, "teacher release -> case committed (median of 3)",
                                    1e3 * sorted(commits)[len(commits) // 2], "ms", target="<= 20 ms"))
             if turns:
