@@ -9,7 +9,7 @@ Game objects live in the tablet frame (see app.tablet_space), drawn a little abo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import viser
@@ -148,8 +148,6 @@ class FrameView:
     finger_px: tuple[float, float] | None       # Darwin's fingertip over the screen, when shown
     finger_on_screen: bool
     speech: str
-    status: str = ""
-    extras: dict = field(default_factory=dict)
 
 
 class Scene:

@@ -91,8 +91,9 @@ class Pending:
     kind: str                        # "case" or "trial"
     state_xml: str
     touch_xml: str
-    case_id: int | None = None
+    case_id: int | None = None       # known once the case is committed
     proposal: object = None
+    result_xml: str | None = None    # the shot-result packet, once the shot resolved
 
 
 @dataclass
@@ -138,6 +139,7 @@ class Session:
         self._pending: dict[int, Pending] = {}
         self._over_at: float | None = None
         self._turn_started: float | None = None
+        self._darwin_turn_at: float | None = None   # session time his next turn is due
         self._last_joint_pub = 0.0
         self.first_motion_latency: float | None = None
         self.commit_latency: float | None = None
@@ -296,7 +298,7 @@ class Session:
             self.publish("/learner/case_added", {"case_id": case_id, "library_size": size,
                                                  "state_xml": state_xml, "touch_xml": touch_xml,
                                                  "provenance": provenance})
-            if pending.touch_xml is None:  # the result came back before the commit
+            if pending.result_xml is not None:  # the shot resolved before the case was committed
                 self._revise(pending)
 
         self.worker.submit(job, done)
@@ -443,9 +445,7 @@ class Session:
             pending.result_xml = xml
             if pending.kind == "case":
                 if pending.case_id is not None:
-                    self._revise(pending)
-                else:
-                    pending.touch_xml = None  # revised as soon as the case is committed
+                    self._revise(pending)   # else: revised as soon as the case is committed
             else:
                 self._record_trial(pending, result)
         self._react(result, pending.kind if pending else "teacher")
@@ -536,7 +536,7 @@ class Session:
                 self.next_level()
             else:
                 self.restart_level()
-        turn_at = getattr(self, "_darwin_turn_at", None)
+        turn_at = self._darwin_turn_at
         if turn_at is not None and now >= turn_at and self.phase == "teacher" and self.drag is None:
             self._darwin_turn_at = None
             self.start_darwin_turn()
@@ -673,7 +673,7 @@ class Session:
             return FrameView(game=view, joints=self.body.joints(),
                              finger_px=self.body.finger_px() if darwin_touching else None,
                              finger_on_screen=darwin_touching and self.body.finger_on_screen(),
-                             speech=self.speech(), status=self.status())
+                             speech=self.speech())
 
     def status(self) -> str:
         who = {"teacher": "your turn", "thinking": "Darwin is thinking", "moving": "Darwin is playing",

@@ -6,12 +6,14 @@ inbox, which the session's 30 Hz loop drains, so every state change of the sessi
 one thread at a time under the session's lock."""
 from __future__ import annotations
 
+import logging
 import queue
 import threading
 import time
-import traceback
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any, Callable
+
+log = logging.getLogger(__name__)
 
 
 class LearnerThread:
@@ -34,8 +36,8 @@ class LearnerThread:
             try:
                 result, error = job(), None
             except Exception as e:  # reported to the session, which shows it; the thread lives on
+                log.debug("learner job failed", exc_info=True)  # expected ones too: an empty library
                 result, error = None, e
-                error.__traceback_text__ = traceback.format_exc()
             self.inbox.put((done, result, error, time.perf_counter()))
             with self._idle:
                 self._pending -= 1
