@@ -41,7 +41,7 @@ QUERY_DEPTHS = (1, 2)  # shots into the level, alternating
 TEACHER_STREAM, HELP_STREAM = 1, 2
 REACH_BUDGET_S = 5.0  # most seconds a job spends planning Darwin's arm for his touches
 TEACHER_ROUND_CACHE = 512  # teacher rounds remembered per process (a pure function of their key)
-_TEACHER_ROUNDS: dict[tuple, list] = {}
+TEACHER_ROUNDS: dict[tuple, list] = {}
 
 
 def drag(tablet: Tablet, angle: float, power: float) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -124,19 +124,19 @@ class Run:
         """The teacher plays the level from its start; returns the demonstrations given. A round depends
         on nothing but (teacher, level, seed, round), so it is played once per process and replayed."""
         key = (self.job.teacher, self.job.levels[i], i, self.job.seed, level_round)
-        if key not in _TEACHER_ROUNDS:
+        if key not in TEACHER_ROUNDS:
             tablet = Tablet(self.levels[i], level_index=i, seed=self.job.seed)
             rng = np.random.default_rng([self.job.seed, i, level_round, TEACHER_STREAM])
             shots = []
             while tablet.game.phase == "aiming":
                 shots.append(self.teacher_shot(tablet, rng, "teach", self.names[i], round=level_round,
                                                shot=len(shots)))
-            if len(_TEACHER_ROUNDS) >= TEACHER_ROUND_CACHE:
-                _TEACHER_ROUNDS.pop(next(iter(_TEACHER_ROUNDS)))
-            _TEACHER_ROUNDS[key] = shots
-        for shot in _TEACHER_ROUNDS[key]:
+            if len(TEACHER_ROUNDS) >= TEACHER_ROUND_CACHE:
+                TEACHER_ROUNDS.pop(next(iter(TEACHER_ROUNDS)))
+            TEACHER_ROUNDS[key] = shots
+        for shot in TEACHER_ROUNDS[key]:
             self.acquire(*shot)
-        return len(_TEACHER_ROUNDS[key])
+        return len(TEACHER_ROUNDS[key])
 
     def darwin_round(self, i: int, level_round: int, demos_so_far: int) -> tuple[Attempt, int]:
         """Darwin plays the level from its start; returns his attempt and the demonstrations he asked for."""

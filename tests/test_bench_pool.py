@@ -4,7 +4,7 @@ import pytest
 
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
-from bench.protocol import run_job
+from bench.protocol import TEACHER_ROUNDS, run_job
 from bench.results import Job
 from web_tablet.levels import bundled_level_paths
 
@@ -19,7 +19,9 @@ def fingerprint(results):
 
 @pytest.fixture(scope="module")
 def serial():
-    return fingerprint(run_jobs(run_job, JOBS, workers=1))
+    done = fingerprint(run_jobs(run_job, JOBS, workers=1))
+    TEACHER_ROUNDS.clear()  # so the pool and the cluster play the teacher's rounds themselves
+    return done
 
 
 def test_process_pool_matches_serial(serial, capsys):

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.protocol import query_shots, run_job
+from bench.protocol import TEACHER_ROUNDS, query_shots, run_job
 from bench.results import Job
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
@@ -19,7 +19,9 @@ def teaching(result):
 
 
 def test_same_job_same_result_other_seed_other_shots():
+    TEACHER_ROUNDS.clear()
     a = run_job(Job(strategy="adaptive", seed=3, **TINY))
+    TEACHER_ROUNDS.clear()  # the teacher plays its rounds again instead of replaying them
     b = run_job(Job(strategy="adaptive", seed=3, **TINY))
     assert a.shots == b.shots and a.queries == b.queries and a.weights == b.weights
     c = run_job(Job(strategy="adaptive", seed=4, **TINY))
