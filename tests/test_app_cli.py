@@ -72,3 +72,13 @@ def test_a_bad_spec_file_is_refused_with_its_place(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert re.search(r"spec\.xml:\d+:\d+: ", done.stdout), done.stdout
+
+
+def test_teachpad_alone_means_serve_on_the_defaults(monkeypatch):
+    from app import cli, serve_cli
+
+    seen = []
+    monkeypatch.setattr(serve_cli, "serve", lambda args: seen.append(args) or 0)
+    assert cli.main([]) == 0
+    (args,) = seen
+    assert (args.command, args.host, args.port, args.udp) == ("serve", "127.0.0.1", 8080, None)
