@@ -44,7 +44,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from app import tablet_space
 from app.events import EventBus
 from app.motion import MotionPlayer
 from app.scene import FrameView, GameView
@@ -271,7 +270,7 @@ class Session:
                 self.note("tablet", f"drag refused: {touch.reason}")
             return
         self.phase = "flying"
-        who = {"teacher": "teacher", "robot": "Darwin"}[source]
+        who = {"teacher": "Teacher", "robot": "Darwin"}[source]
         self.note(who, f"shot at {touch.angle:.0f} degrees, power {touch.power:.2f}")
         if source == "teacher":
             self._acquire(state_xml, touch_xml, touch, released)
