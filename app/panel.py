@@ -190,17 +190,13 @@ class Panel:
 
     # ---- refresh ------------------------------------------------------------------------------
     def refresh(self) -> None:
-        """Bring the panel up to date with the session (cheap when nothing changed)."""
+        """Bring the panel up to date with the session. Cheap when nothing changed; whatever reads the
+        library or draws a plot runs on the session's slow lane, never in the 30 Hz loop."""
         s = self.session
         if s.revision == self._seen_revision:
             return
         self._seen_revision = s.revision
         with s.lock:
-            lib = s.learner.library
-            n_cases = lib.count("demonstration")
-            n_trials = lib.count("trial")
-            cases = lib.cases("demonstration")[-CASE_ROWS:][::-1]
-            spec = s.learner.spec
             convo = list(s.history.conversation[-8:])
             status = s.status()
             busy, error = s.busy, s.last_error
@@ -208,45 +204,40 @@ class Panel:
             f"\n\n<span style='color:#b00'>{html.escape(error)}</span>" if error else "")
         self.conversation.content = "\n\n".join(
             f"**{html.escape(who)}:** {html.escape(text)}" for _, who, text in convo[::-1]) or "_Nothing said yet._"
-        self.library_info.content = (f"`{html.escape(str(lib.path))}`: **{n_cases}** demonstrations, "
-                                     f"**{n_trials}** trials")
-        self.cases.content = cases_table(cases, spec)
         if self.level.options != self._level_names():
             self.level.options = self._level_names()
         if self.level.value != self._level_names()[s.level_index]:
             self.level.value = self._level_names()[s.level_index]
-        self._refresh_plots()
+        self._refresh_library()
 
-    def _refresh_plots(self) -> None:
+    def _refresh_library(self) -> None:
         s = self.session
         weights = dict(s.learner.weights)
         retrieval, retrieval_all = s.last_retrieval, dict(s.last_all_distances)
-        key = (tuple(sorted(weights.items())), id(retrieval), len(s.history.library_size),
-               len(s.history.darwin_scores))
+        growth = (list(s.history.library_size), list(s.history.darwin_scores))
+        key = (s.library_revision, tuple(sorted(weights.items())), id(retrieval), len(growth[0]), len(growth[1]))
         if key == self._plot_key:
             return
         self._plot_key = key
-        growth = (list(s.history.library_size), list(s.history.darwin_scores))
-        store_scores = _case_scores(s)
+        learner = s.learner
 
-        def draw():
+        def read_and_draw():
+            lib = learner.library
+            cases = lib.cases("demonstration")
+            scores = {c.id: c.outcome.log_score for c in cases if c.outcome is not None}
+            info = (f"`{html.escape(str(lib.path))}`: **{len(cases)}** demonstrations, "
+                    f"**{lib.count('trial')}** trials")
             with self._plot_lock:
-                return (weights_png(weights), retrieval_png(retrieval, retrieval_all, store_scores), growth_png(*growth))
+                images = (weights_png(weights), retrieval_png(retrieval, retrieval_all, scores), growth_png(*growth))
+            return info, cases_table(cases[-CASE_ROWS:][::-1], learner.spec), images
 
-        def done(images, error, finished):
+        def done(result, error, finished):
             if error is None:
+                info, table, images = result
+                self.library_info.content, self.cases.content = info, table
                 self.weights_plot.image, self.retrieval_plot.image, self.growth_plot.image = images
 
-        s.worker.submit(draw, done, lane="slow")
-
-
-def _case_scores(s: Session) -> dict[int, float]:
-    """Case id -> log score of its outcome, for the retrieval plot."""
-    out = {}
-    for c in s.learner.library.cases("demonstration"):
-        if c.outcome is not None:
-            out[c.id] = c.outcome.log_score
-    return out
+        s.worker.submit(read_and_draw, done, lane="slow")
 
 
 def _errors_md(errors: list[str]) -> str:

@@ -133,6 +133,7 @@ class Session:
         self.last_error = ""
         self.busy = ""                       # long learner work in progress (shown in the panel)
         self.revision = 0                    # bumped whenever the panel should refresh
+        self.library_revision = 0            # bumped whenever the case library changed
         self._said: Said | None = None
         self._last_state_xml = ""
         self._pending: dict[int, Pending] = {}
@@ -283,17 +284,18 @@ class Session:
         provenance = {"source": "teacher", "level": self.level_name, "session": self.session_id}
 
         def job():
-            return self.learner.acquire(state_xml, touch_xml, provenance)
+            return self.learner.acquire(state_xml, touch_xml, provenance), self.learner.library.count("demonstration")
 
-        def done(case_id, error, finished):
+        def done(committed, error, finished):
             if error is not None:
                 return self._error("acquire", error)
+            case_id, size = committed
             pending.case_id = case_id
             if released is not None:
                 self.commit_latency = finished - released
-            size = self.learner.library.count("demonstration")
             self.history.library_size.append((self.now, size))
             self.revision += 1
+            self.library_revision += 1
             self.publish("/learner/case_added", {"case_id": case_id, "library_size": size,
                                                  "state_xml": state_xml, "touch_xml": touch_xml,
                                                  "provenance": provenance})
@@ -467,6 +469,7 @@ class Session:
             if error is not None:
                 return self._error("revise", error)
             self.revision += 1
+            self.library_revision += 1
             self.publish("/learner/case_revised", {"case_id": case_id, "outcome": outcome_dict(outcome)})
             self.refit()
 
@@ -500,6 +503,7 @@ class Session:
             if error is not None:
                 return self._error("trial", error)
             self.revision += 1
+            self.library_revision += 1
             self.publish("/learner/trial", {
                 "trial_id": trial_id, "state_xml": pending.state_xml, "touch_xml": pending.touch_xml,
                 "provenance": provenance, "outcome": {"score_gained": result.score_gained,
@@ -600,6 +604,7 @@ class Session:
                 self._error("apply spec", error)
             else:
                 self._spec_text = text
+                self.library_revision += 1
                 self.publish("/learner/spec", {"xml": text, "sha256": hashlib.sha256(text.encode()).hexdigest(),
                                                "task": self.learner.library.task, "re_encoded": n})
                 self.note("learner", f"feature spec applied; {n} cases re-encoded")
@@ -646,6 +651,7 @@ class Session:
             else:
                 self.note("learner", f"library {action}: {result}")
                 self.history.library_size.append((self.now, self.learner.library.count("demonstration")))
+                self.library_revision += 1
                 self.event("library", action=action, path=path or "", result=str(result))
             self.revision += 1
             if on_done:
