@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +18,12 @@ SHOT_COLUMNS = ("teacher", "strategy", "seed", "phase", "level", "round", "shot"
                 "source", "angle", "power", "score_gained", "level_score", "won", "log_score",
                 "demonstrations_so_far", "confidence", "asked", "reach_gap_mm")
 PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (random)"}  # the paper's robots
+
+
+def shown(path: str) -> str:
+    """A level path as the report shows it: relative to the working directory when inside it."""
+    rel = os.path.relpath(path)
+    return path if rel.startswith("..") else rel
 
 
 def fmt(ms: tuple) -> str:
@@ -142,9 +149,9 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
               "For reference, the paper (33 participants, k = 4): Robot A 4.89 ± 0.86, Robot B 3.96 ± 1.46, "
               "Robot C 2.85 ± 0.84; demonstrations A 21.17, B 29.17, C 24.15.", ""]
     lines += ["## Levels", "", "Evaluation levels (taught in this order; Table I query states come from these):", ""]
-    lines += [f"- `{p}`" for p in meta["levels"]]
+    lines += [f"- `{shown(p)}`" for p in meta["levels"]]
     lines += ["", "Tuning levels (used only to choose the parameters listed; never evaluated here):", ""]
-    lines += [f"- `{p}`" for p in meta["tuning_levels"]] or ["- none"]
+    lines += [f"- `{shown(p)}`" for p in meta["tuning_levels"]] or ["- none"]
     lines += ["", meta.get("tuning_note", ""), ""]
     lines += ["## Table I: mean log10(1 + score) of the retrieved and adapted solution", "",
               f"Each cell: mean ± sd over every (seed, query state) evaluation; {meta['queries']} query states "

@@ -9,7 +9,7 @@ from PIL import Image
 from app.cli import main
 from bench import table1
 from bench.tuning import TUNING_LEVELS
-from bench.report import SHOT_COLUMNS
+from bench.report import SHOT_COLUMNS, shown
 from web_tablet.levels import bundled_level_paths
 
 DIRECT = str(bundled_level_paths()[0])
@@ -30,7 +30,7 @@ def test_report_has_every_table(tiny):
     for heading in ("## Levels", "## Table I", "### Reuse: weighted-mean", "### Reuse: best-outcome",
                     "## The teacher's own performance", "## Demonstrations needed (H2)", "## Findings"):
         assert heading in text
-    assert DIRECT in text and "tuning-1-pair.xml" in text  # names both level sets
+    assert shown(DIRECT) in text and "tuning-1-pair.xml" in text  # names both level sets
     table = text.split("### Reuse: weighted-mean")[1].split("\n\n")[1].splitlines()
     assert len(table) == 2 + 6  # header, rule, k = 1..6
     assert all(line.count("±") == len(STRATEGIES) for line in table[2:])
