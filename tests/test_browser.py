@@ -103,6 +103,13 @@ def drag_path(page, ws, pull=(-85.0, 40.0), steps=5):
             for i in range(steps + 1)]
 
 
+def wait_renders(page, n=3):
+    """Wait until the browser has drawn `n` more frames (what just arrived is on screen)."""
+    frame = "(window.__viserTestpoints?.rendererInfo?.render?.frame ?? 0)"
+    start = page.evaluate(f"() => {frame}")
+    page.wait_for_function(f"() => {frame} >= {start + n}", timeout=60_000)
+
+
 def shot(page, name):
     SHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SHOTS / name))
@@ -115,10 +122,10 @@ def test_page_shows_darwin_at_the_tablet(browser, station):
         names = page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
         assert "/tablet/screen" in names and "/room/table_top" in names
         assert any(n.startswith("/darwin/") for n in names) and any(n.startswith("/tablet/game/batch") for n in names)
-        page.wait_for_timeout(1500)  # let software WebGL draw the meshes that just arrived
+        wait_renders(page)
         shot(page, "workstation.png")
         tablet_view(page, station)
-        page.wait_for_timeout(1500)
+        wait_renders(page)
         shot(page, "tablet-view.png")
     finally:
         context.close()
@@ -151,7 +158,6 @@ def test_touch_drag_on_the_tablet_fires_a_shot(browser, station):
         cdp.send("Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": [{"x": path[0][0], "y": path[0][1]}]})
         for x, y in path[1:]:
             cdp.send("Input.dispatchTouchEvent", {"type": "touchMove", "touchPoints": [{"x": x, "y": y}]})
-            page.wait_for_timeout(30)
         cdp.send("Input.dispatchTouchEvent", {"type": "touchEnd", "touchPoints": []})
         wait(lambda: station.session.tablet.game.attempt == 1, what="the bird fired by the touch drag")
         (case,) = wait_cases(station)
