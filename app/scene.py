@@ -32,6 +32,7 @@ FINGER_NODE = "/fingertip"
 LAYER_M = 0.0006        # height of the game's drawing above the glass (avoids z-fighting)
 OBJECT_THICKNESS_M = 0.0006
 ENVIRONMENT_INTENSITY = 0.3
+PANEL_SHIFT_M = 0.07    # the default view's sideways offset that keeps the panel off the tablet
 
 SKY = (178, 220, 245)
 GROUND = (122, 170, 80)
@@ -354,8 +355,13 @@ class Scene:
         side = np.asarray(self.room.teacher_face, dtype=float) - np.asarray(self.room.robot_position)
         side = self.room.robot_rotation @ np.array([0.0, 1.0, 0.0]) * np.sign(
             side @ (self.room.robot_rotation @ np.array([0.0, 1.0, 0.0])) or 1.0)
-        position = p.center + 0.30 * p.normal + 0.24 * side + np.array([0.0, 0.0, 0.07])
-        return position, 0.75 * p.center + 0.25 * head
+        position = p.center + 0.28 * p.normal + 0.22 * side + np.array([0.0, 0.0, 0.07])
+        target = 0.75 * p.center + 0.25 * head
+        # slide the view sideways so the table sits left of the control panel (top right of the page)
+        forward = target - position
+        right = np.cross(forward, [0.0, 0.0, 1.0])
+        shift = PANEL_SHIFT_M * right / np.linalg.norm(right)
+        return position + shift, target + shift
 
     def tablet_camera(self, fov: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Square onto the screen, far enough that the screen fills the view: position, look-at, up."""
