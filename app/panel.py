@@ -68,9 +68,10 @@ class Panel:
     def _play_tab(self, gui, on_tablet_view) -> None:
         s = self.session
         self.mode = gui.add_dropdown("Mode", tuple(MODE_LABELS[m] for m in MODES), initial_value=MODE_LABELS[s.mode])
-        self.mode.on_update(lambda e: s.set_mode(MODES[list(MODE_LABELS.values()).index(self.mode.value)]))
+        self.mode.on_update(self._safely("mode", lambda: s.set_mode(
+            MODES[list(MODE_LABELS.values()).index(self.mode.value)])))
         self.level = gui.add_dropdown("Level", self._level_names(), initial_value=self._level_names()[s.level_index])
-        self.level.on_update(lambda e: self._choose_level())
+        self.level.on_update(self._safely("level", self._choose_level))
         gui.add_button("Restart level").on_click(lambda e: s.restart_level())
         gui.add_button("Next level").on_click(lambda e: s.next_level())
         gui.add_button("Darwin, your turn").on_click(lambda e: s.start_darwin_turn())
@@ -91,9 +92,9 @@ class Panel:
         s = self.session
         self.strategy = gui.add_dropdown("Strategy", STRATEGIES, initial_value=s.learner.strategy,
                                          hint="adaptive = Robot A, knn = Robot B, random = Robot C")
-        self.strategy.on_update(lambda e: s.set_learner(strategy=self.strategy.value))
+        self.strategy.on_update(self._safely("strategy", lambda: s.set_learner(strategy=self.strategy.value)))
         self.k = gui.add_number("k", s.learner.k, min=1, max=20, step=1)
-        self.k.on_update(lambda e: s.set_learner(k=int(self.k.value)))
+        self.k.on_update(self._safely("k", lambda: s.set_learner(k=_whole(self.k.value))))
         self.reuse = gui.add_dropdown("Reuse", REUSE_METHODS, initial_value=s.learner.spec.reuse)
         self.reuse.on_update(lambda e: self._set_reuse(self.reuse.value))
         self.weights_plot = gui.add_image(_blank(), label="Learned weights (Fig. 7)", format="png")
@@ -126,6 +127,16 @@ class Panel:
         self.clear_no.on_click(lambda e: self._confirm_clear(False))
 
     # ---- actions ------------------------------------------------------------------------------
+    def _safely(self, what: str, action):
+        """A GUI callback whose bad input (a browser can send any value) is shown, not raised."""
+        def callback(_event) -> None:
+            try:
+                action()
+            except ValueError as e:
+                self.session.last_error = f"{what}: {e}"
+                self.session.revision += 1
+        return callback
+
     def _level_names(self) -> tuple[str, ...]:
         return tuple(f"{i + 1}. {p.stem}" for i, p in enumerate(self.session.levels))
 
@@ -238,6 +249,12 @@ class Panel:
                 self.weights_plot.image, self.retrieval_plot.image, self.growth_plot.image = images
 
         s.worker.submit(read_and_draw, done, lane="slow")
+
+
+def _whole(value) -> int:
+    if float(value) != int(value):
+        raise ValueError(f"k must be a whole number, got {value!r}")
+    return int(value)
 
 
 def _errors_md(errors: list[str]) -> str:

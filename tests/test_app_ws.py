@@ -248,3 +248,18 @@ def test_spec_file_save_and_load_only_inside_the_allowed_folders(station, tmp_pa
             ws.panel.spec_status.content = ""
             wait_until(client, lambda: not client.any_markdown("Cannot load"), "the status cleared")
         assert 'k="3"' in ws.panel.spec_text.value
+
+
+def test_bad_values_from_a_browser_change_nothing(station):
+    ws, s = station, station.session
+    with connect(ws) as client:
+        client.set_value("k", -3)
+        wait_until(client, lambda: "k:" in s.last_error, "the refusal of k")
+        client.set_value("Mode", "Chess")
+        wait_until(client, lambda: s.last_error.startswith("mode:"), "the refusal of the mode")
+        client.set_value("Level", "99. nowhere")
+        wait_until(client, lambda: s.last_error.startswith("level:"), "the refusal of the level")
+        ws.session.worker.wait_idle()
+        assert (s.learner.k, s.mode, s.level_index) == (1, "teach", 0)
+        shown = wait_until(client, lambda: client.any_markdown("level:"), "the error in the panel")
+        assert "color:#b00" in shown
