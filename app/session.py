@@ -512,6 +512,7 @@ class Session:
                 "retrieved": [int(i) for i in proposal.retrieval.case_ids] if proposal else [], "strategy": self.learner.strategy,
                 "level": self.level_name, "score_gained": result.score_gained,
                 "log_score": math.log10(1 + max(0, result.score_gained))})
+            self.refit()  # the retriever learns from his own attempts too
 
         self.worker.submit(job, done)
 
