@@ -131,7 +131,7 @@ def plot_scatter(path: Path, results: list[R.JobResult]) -> None:
                      f"query: {r.scatter[0]['query']}", fontsize=9)
         ax.set_xlabel("distance to query")
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("log10(1+score) of the case's solution at the query")
+    axes[0][0].set_ylabel("its solution's log10(1+score) at the query", fontsize=9)
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
