@@ -16,7 +16,7 @@ from bench.pool import run_jobs
 from bench.progress import ProgressBar
 from bench.protocol import REACH_BUDGET_S, run_task, task_label
 from bench.speed import machine
-from bench.tuning import TUNING_LEVELS, check_separate, level_files
+from bench.tuning import TUNING_LEVELS, check_readable, check_separate, level_files
 
 SCATTER_STRATEGIES = ("adaptive", "knn")  # Fig. 8 compares Robot A and Robot B
 RAW_RESULTS = "results.pickle"  # every JobResult and the run's metadata, for further analysis
@@ -40,6 +40,7 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     t0 = time.perf_counter()
     strategies = list(strategies or STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
+    check_readable(levels + tuning_levels)
     check_separate(levels, tuning_levels)
     params = tuned_parameters(tuning_levels, teacher) if "ask" in strategies else {}
     jobs = make_jobs(levels, teacher, seeds, strategies, queries, cap, params)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+from web_tablet.level import LevelError, load_level
 from web_tablet.levels import bundled_level_paths
 
 LEVELS_DIR = Path(__file__).resolve().parent / "levels"
@@ -28,6 +29,16 @@ def level_files(paths: list[str] | None) -> list[str]:
     if not out:
         raise ValueError(f"no level files in {', '.join(paths)}")
     return out
+
+
+def check_readable(paths: list[str]) -> None:
+    """Load every level once up front, so a bad file is refused with its place (FILE:LINE: message)
+    before any job starts, not deep inside a worker."""
+    for p in paths:
+        try:
+            load_level(p)
+        except LevelError as e:
+            raise ValueError(str(e)) from None
 
 
 def _digest(path: str) -> str:

@@ -75,4 +75,9 @@ def test_cli_refuses_bad_levels_and_overlap(tmp_path, capsys):
     assert "nope.xml: no such level file or folder" in capsys.readouterr().err
     assert main(["bench", "table1", "--levels", DIRECT, "--tuning-levels", DIRECT, "--out", str(tmp_path)]) == 2
     assert "overlap the tuning levels" in capsys.readouterr().err
+    bad = tmp_path / "bad.xml"
+    bad.write_text('<Level>\n<Birds><Bird type="BirdRed"/></Birds>\n<GameObjects><Pig type="Nope" x="1" y="1"/>'
+                   '</GameObjects></Level>')
+    assert main(["bench", "table1", "--levels", str(bad), "--out", str(tmp_path)]) == 2
+    assert f"{bad}:3: <Pig> type 'Nope' is unknown" in capsys.readouterr().err
     assert not (tmp_path / "report.md").exists()
