@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 from bench import results as R  # noqa: E402
 
 SHOT_COLUMNS = ("teacher", "strategy", "seed", "phase", "level", "round", "shot", "query", "k", "reuse",
-                "source", "angle", "power", "score_gained", "level_score", "won", "log_score",
+                "source", "kind", "angle", "power", "score_gained", "level_score", "won", "log_score",
                 "demonstrations_so_far", "confidence", "asked", "reach_gap_mm")
 PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (random)"}  # the paper's robots
 

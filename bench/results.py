@@ -79,9 +79,12 @@ def table1(results: list[JobResult]) -> dict:
             cells.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.strategy, []).extend(vals)
             seed_means.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.strategy, []).append(
                 float(np.mean(vals)))
-    summarise = lambda d: {reuse: {k: {s: mean_sd(v) for s, v in by_s.items()} for k, by_s in by_k.items()}
-                           for reuse, by_k in d.items()}
-    return {"all": summarise(cells), "seed_means": summarise(seed_means)}
+    return {"all": _summarise_cells(cells), "seed_means": _summarise_cells(seed_means)}
+
+
+def _summarise_cells(d: dict) -> dict:
+    return {reuse: {k: {s: mean_sd(v) for s, v in by_s.items()} for k, by_s in by_k.items()}
+            for reuse, by_k in d.items()}
 
 
 def teacher_summary(results: list[JobResult]) -> dict:
