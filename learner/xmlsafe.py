@@ -7,6 +7,8 @@ Also maps elements to their line and column: lxml knows only an element's line, 
 expat (on a document already accepted above) records where each start tag begins."""
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass
 from xml.parsers import expat
 
@@ -53,13 +55,18 @@ def parse(text: str | bytes, source: str = "<xml>", limit: int = MAX_BYTES) -> e
         root = etree.fromstring(data, _parser())
     except etree.XMLSyntaxError as e:
         line, col = e.position if e.position else (1, 1)
-        raise UnsafeXmlError(XmlProblem(source, max(line, 1), max(col, 1), e.msg)) from None
+        raise UnsafeXmlError(XmlProblem(source, max(line, 1), max(col, 1), _bare(e.msg))) from None
     if root is None:
         raise UnsafeXmlError(XmlProblem(source, 1, 1, "empty document"))
     docinfo = root.getroottree().docinfo
     if docinfo.internalDTD is not None or docinfo.doctype:
         raise UnsafeXmlError(XmlProblem(source, 1, 1, "a DOCTYPE is not allowed (no DTD, no entities)"))
     return root
+
+
+def _bare(message: str) -> str:
+    """libxml2's message without its own trailing ", line N, column M": the place is given once, in front."""
+    return re.sub(r"(,? line \d+)?, line \d+, column \d+$", "", message)
 
 
 def element_positions(data: bytes) -> list[tuple[int, int, int]]:
