@@ -23,7 +23,8 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
 - `/learner/case_added` (case_id, library_size, state_xml, touch_xml, provenance),
   `/learner/case_revised` (case_id, outcome), `/learner/trial` (trial_id, state_xml, touch_xml,
   provenance, outcome, retrieved, strategy, level, score_gained, log_score),
-  `/learner/retrieval` (strategy, k, case_ids, distances, weights, confidence, solution),
+  `/learner/retrieval` (strategy, k, state_xml: the query packet, case_ids, distances, weights, confidence,
+  solution), outcomes as `app.replay.outcome_dict` (score, killed, success, log_score),
   `/learner/weights` (weights, n_cases, method), `/learner/spec` (xml, sha256, task, re_encoded)
 - `/session/mode` (mode, level, level_index, strategy, k): mode, level or learner setting changed
 - `/session/event` (event, details): `turn` (Darwin's starts), `touch_down` (his finger on the screen),
@@ -46,6 +47,7 @@ from pathlib import Path
 
 from app.events import EventBus
 from app.motion import MotionPlayer
+from app.replay import outcome_dict
 from app.scene import FrameView, GameView
 from app.worker import LearnerThread
 from web_tablet.level import LevelError, load_level
@@ -59,6 +61,7 @@ PHASES = ("teacher", "thinking", "moving", "retreating", "flying", "over")
 LEVEL_OVER_PAUSE_S = 3.0        # time to look at the result before the next level starts
 SPEECH_SECONDS = 4.0            # a line stays above Darwin's head this long
 JOINT_STATES_REST_S = 1.0       # joint states are published at 30 Hz while moving, 1 Hz at rest
+CLOSE_ROUNDS = 10               # close(): at most this many rounds of waiting for and announcing jobs
 
 
 @dataclass
@@ -158,7 +161,16 @@ class Session:
         self.publish("/session/event", {"event": name, "details": details})
 
     def close(self) -> None:
+        """Finish: every learner job still running is waited for and announced (a case committed in
+        the last moment reaches the observers and the recording), then the threads stop."""
+        for _ in range(CLOSE_ROUNDS):  # a job's announcement may queue one more (a revision -> a refit)
+            idle = self.worker.wait_idle()
+            with self.lock:
+                if not self.worker.drain() and idle:
+                    break
         self.worker.close()
+        with self.lock:
+            self.worker.drain()
         self.events.close()
 
     # ---- levels and modes ---------------------------------------------------------------------
@@ -358,7 +370,8 @@ class Session:
         self.last_retrieval = r
         self.revision += 1
         self.publish("/learner/retrieval", {
-            "strategy": self.learner.strategy, "k": self.learner.k, "case_ids": [int(i) for i in r.case_ids],
+            "strategy": self.learner.strategy, "k": self.learner.k, "state_xml": state_xml,
+            "case_ids": [int(i) for i in r.case_ids],
             "distances": [float(d) for d in r.distances], "weights": {k: float(v) for k, v in r.weights.items()},
             "confidence": float(r.confidence), "solution": dict(proposal.solution)})
         if self.settings.ask_for_help and r.confidence > self.settings.help_threshold:
@@ -496,19 +509,19 @@ class Session:
         def job():
             ids = proposal.retrieval.case_ids if proposal is not None else ()
             reused = int(ids[0]) if len(ids) else None
-            return self.learner.record_trial(pending.state_xml, pending.touch_xml, pending.result_xml,
-                                             reused=reused, provenance=provenance)
+            trial_id = self.learner.record_trial(pending.state_xml, pending.touch_xml, pending.result_xml,
+                                                 reused=reused, provenance=provenance)
+            return trial_id, self.learner.outcome(pending.result_xml)
 
-        def done(trial_id, error, finished):
+        def done(recorded, error, finished):
             if error is not None:
                 return self._error("trial", error)
+            trial_id, outcome = recorded
             self.revision += 1
             self.library_revision += 1
             self.publish("/learner/trial", {
                 "trial_id": trial_id, "state_xml": pending.state_xml, "touch_xml": pending.touch_xml,
-                "provenance": provenance, "outcome": {"score_gained": result.score_gained,
-                                                      "pigs_killed": result.pigs_killed,
-                                                      "success": bool(result.won)},
+                "provenance": provenance, "outcome": outcome_dict(outcome),
                 "retrieved": [int(i) for i in proposal.retrieval.case_ids] if proposal else [], "strategy": self.learner.strategy,
                 "level": self.level_name, "score_gained": result.score_gained,
                 "log_score": math.log10(1 + max(0, result.score_gained))})
@@ -731,11 +744,3 @@ def solution_launch(solution: dict) -> tuple[float, float]:
     """The launch (angle degrees, power) in a retrieved solution."""
     return float(solution["angle"]), float(solution["power"])
 
-
-def outcome_dict(outcome) -> dict:
-    if outcome is None:
-        return {}
-    if isinstance(outcome, dict):
-        return outcome
-    return {k: getattr(outcome, k) for k in ("score_gained", "log_score", "pigs_killed", "success")
-            if hasattr(outcome, k)}

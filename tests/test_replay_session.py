@@ -87,6 +87,7 @@ def test_a_scripted_session_replays_to_the_same_library(tmp_path):
     report = replay_matches(rec.path, library_path, weights)
     assert report["demonstrations"] == 8 and report["trials"] == trials >= 3 and report["specs"] == 1
     assert report["strategy_changes"] == 1 and report["fits_checked"] >= 8
+    assert report["retrievals"] >= trials  # each recorded retrieval carries its query and is re-run
     got = read_log(rec.path)
     topics = {m.topic for m in got.log_messages()}
     assert {"/tf", "/robot/joint_states", "/robot/motion", "/robot/behavior", "/learner/retrieval",

@@ -147,3 +147,29 @@ def test_a_bad_level_file_keeps_the_current_level(make_session, tmp_path):
     s.load_level(len(s.levels) - 1)
     assert s.tablet.level is before and s.level_index == 1
     assert s.last_error.startswith("level: ") and "broken.xml" in s.last_error
+
+
+def test_published_outcomes_carry_the_learners_fields(make_session):
+    s = make_session(ask_for_help=False)
+    seen = []
+    s.subscribe(lambda topic, payload: seen.append((topic, payload)))
+    demonstrate(s)
+    run_until(s, lambda: s.learner.library.count("trial") == 1 and s.phase == "teacher" and s.worker.wait_idle())
+    s.events.flush()
+    (case,) = s.learner.library.cases("demonstration")
+    (trial,) = s.learner.library.cases("trial")
+    revised = [p["outcome"] for t, p in seen if t == "/learner/case_revised"]
+    trials = [p["outcome"] for t, p in seen if t == "/learner/trial"]
+    for published, stored in ((revised[0], case.outcome), (trials[0], trial.outcome)):
+        assert published == {"score": stored.score, "killed": stored.killed, "success": stored.success,
+                             "log_score": stored.log_score}
+
+
+def test_close_announces_jobs_that_finished_unannounced(make_session):
+    s = make_session(turn_after_demo=False)
+    seen = []
+    s.subscribe(lambda topic, payload: seen.append(topic))
+    demonstrate(s)
+    assert s.worker.wait_idle()   # the case is committed, but no tick has announced it yet
+    s.close()
+    assert "/learner/case_added" in seen
