@@ -39,8 +39,12 @@ Where the three Science Birds code lines differ, this game chooses (tables in `w
   Blue, yellow and white powers work only before the bird's first collision, black's at any time.
 - Randomness: none in the physics. `seed` drives only the cosmetic idle hops of the waiting birds.
 
-Same level, same calls: same outcome, on the same machine. `snapshot()` / `restore()` are exact: the
-live game continues from the same pickled state a restore returns to.
+Same level, same calls: same outcome, on the same machine, snapshots or not. A pickled pymunk world is
+not the world it was pickled from: sleeping bodies wake without their remembered contacts, shapes get new
+hash ids (which order the spatial index and so the solver), polygons come back with their vertices
+re-ordered by the convex hull. So every live world is one rebuilt from its own pickle: a new game after
+settling, and the game after each `snapshot()`. A fresh, a snapshotted and a restored game then continue
+from the same state, and a second snapshot pickles to the same bytes as the first.
 """
 from __future__ import annotations
 
@@ -145,6 +149,18 @@ class _Shot:
     tap_at: float | None = None
 
 
+class _Space(pymunk.Space):
+    """A pymunk space that pickles its contact cache in shape order. pymunk lists the cached arbiters in
+    hash-set order, which follows memory addresses; sorted, equal worlds pickle to equal bytes."""
+
+    def __getstate__(self):
+        d = super().__getstate__()
+        order = {id(s): i for i, s in enumerate(self.shapes)}
+        d["special"] = [(k, sorted(v, key=lambda a: (order[id(a["a"])], order[id(a["b"])])) if k == "arbiters" else v)
+                        for k, v in d["special"]]
+        return d
+
+
 class _World:
     """All mutable game state; pickled whole for snapshots (the collision handler is a bound method)."""
 
@@ -184,7 +200,7 @@ class _World:
     # --- building ------------------------------------------------------------------------------
 
     def _make_space(self, level: Level) -> pymunk.Space:
-        space = pymunk.Space()
+        space = _Space()
         space.gravity = (0.0, -catalog.G)
         space.iterations = ITERATIONS
         space.collision_slop = COLLISION_SLOP
@@ -227,7 +243,8 @@ class _World:
             elif bt.shape == "triangle":
                 shape = pymunk.Poly(body, catalog.triangle_vertices(bt.w, bt.h))
             else:
-                shape = pymunk.Poly.create_box(body, (bt.w, bt.h))
+                # through the convex hull, as pymunk rebuilds a pickled Poly: same vertex order after a restore
+                shape = pymunk.Poly(body, _box_world(0.0, 0.0, 0.0, bt.w, bt.h))
             shape.density = mat.density
             shape.friction = math.sqrt(mat.friction)
             shape.elasticity = mat.bounciness
@@ -240,7 +257,7 @@ class _World:
             shape.elasticity = pt.bounciness
             hp, defence, is_round = pt.hp, pt.defence, True
         else:
-            shape = pymunk.Poly.create_box(body, (catalog.TNT_SIZE, catalog.TNT_SIZE))
+            shape = pymunk.Poly(body, _box_world(0.0, 0.0, 0.0, catalog.TNT_SIZE, catalog.TNT_SIZE))
             shape.density = catalog.TNT_MASS / catalog.TNT_SIZE ** 2
             shape.friction = math.sqrt(catalog.MATERIALS["wood"].friction)
             shape.elasticity = 0.0
@@ -551,6 +568,7 @@ class Game:
         self.seed = seed
         self._w = _World(level, seed)
         self._settle()
+        self.snapshot()     # play continues from the rebuilt world, as after any snapshot
 
     def _settle(self) -> None:
         w = self._w
@@ -610,8 +628,8 @@ class Game:
     # --- snapshots -----------------------------------------------------------------------------
 
     def snapshot(self) -> bytes:
-        """The exact game state. The live game is replaced by its own copy, so continuing from here and
-        restoring later give the same future."""
+        """The exact game state. The live game is replaced by the world rebuilt from it, so continuing
+        from here and restoring later give the same future."""
         sleeping = [tid for tid, t in self._w.things.items() if t.body is not None and t.body.is_sleeping]
         snap = pickle.dumps((self.level.path, self._w, sleeping), protocol=pickle.HIGHEST_PROTOCOL)
         self.restore(snap)
@@ -621,10 +639,8 @@ class Game:
         path, w, sleeping = pickle.loads(snap)
         if path != self.level.path:
             raise ValueError(f"snapshot is of level {path!r}, this game plays {self.level.path!r}")
-        for tid in sleeping:
-            b = w.things[tid].body
-            if not b.is_sleeping:
-                b.sleep()
+        for tid in sleeping:    # pymunk pickles is_sleeping but does not act on it
+            w.things[tid].body.sleep()
         self._w = w
 
     # --- actions -------------------------------------------------------------------------------
