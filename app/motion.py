@@ -106,13 +106,29 @@ class MotionPlayer:
         return self.behave(event_for_shot(who, won=result.won, lost=result.lost,
                                           pigs_killed=result.pigs_killed, score_gained=result.score_gained))
 
+    def rest_pose(self) -> dict[str, float]:
+        """The pose Darwin rests in once his gesture (if any) has played out: a touch planned now
+        starts and ends there, so it never freezes a nod or a raised arm of the gesture."""
+        g = self._gesture
+        return dict(g.poses[-1]) if g is not None else self.joints()
+
     def reaction_seconds(self) -> float:
-        return REACTION_SECONDS
+        """How long before his next turn: his reaction, and at least the rest of his gesture."""
+        g = self._gesture
+        left = g.duration - self._gesture_t if g is not None else 0.0
+        return max(REACTION_SECONDS, left)
 
     # ---- playing --------------------------------------------------------------------------------
     def advance(self, dt: float) -> list[str]:
         """Move on by `dt` seconds; the moments passed (first-frame, touch-down, lift, done)."""
         out: list[str] = []
+        if self._gesture is not None:   # a touch started during a gesture waits for it to end
+            self._gesture_t += dt
+            self._joints.update(self._gesture.sample(min(self._gesture_t, self._gesture.duration)))
+            if self._gesture_t >= self._gesture.duration:
+                self._gesture = None
+            if self._traj is None or self._gesture is not None:
+                return out
         if self._traj is not None:
             if "first-frame" not in self._fired:
                 self._fired.add("first-frame")
@@ -129,17 +145,13 @@ class MotionPlayer:
             if self._t >= traj.duration:
                 self._traj = None
                 out.append("done")
-        elif self._gesture is not None:
-            self._gesture_t += dt
-            self._joints.update(self._gesture.sample(min(self._gesture_t, self._gesture.duration)))
-            if self._gesture_t >= self._gesture.duration:
-                self._gesture = None
         return out
 
     def _start(self, traj, kind: str) -> None:
         self._traj, self._kind, self._t = traj, kind, 0.0
         self._fired = set()
-        self._gesture = None
+        if kind != "touch":   # a retreat is at once; a touch lets a gesture finish (see advance)
+            self._gesture = None
         self._motion_id += 1
 
     def _describe(self, traj, kind, start_px, end_px, cancelled: bool) -> dict:

@@ -344,7 +344,7 @@ class Session:
             self.revision += 1
             turn = self._turn_started
 
-            screen, rest = self.tablet.screen, self.body.joints()
+            screen, rest = self.tablet.screen, self.body.rest_pose()
 
             def job():
                 proposal = self.learner.propose(state_xml)

@@ -116,7 +116,7 @@ class Behaviours:
 
     def motion(self, emotion: str, name: str, current: dict[str, float] | None = None) -> GestureMotion:
         """The keyframes of one gesture resolved to joint angles and timed within the velocity limits;
-        it starts at `current` (default: sitting) and ends back in the sitting pose."""
+        it starts at `current` (default: sitting) and ends in `rest_pose` of its last gaze target."""
         keys = self.data.emotions[emotion].gestures[name]
         frames = [self.resolve(k, f"emotions.{emotion}.gestures.{name}[{i}]") for i, k in enumerate(keys)]
         start = {**SITTING_POSE, **(current or {})}
@@ -125,12 +125,17 @@ class Behaviours:
         for key in frames:
             poses.append({**poses[-1], **key.joints})
             authored.append(key.t)
-        poses.append(dict(SITTING_POSE))
+        poses.append(self.rest_pose(next((k.look for k in reversed(keys) if k.look), "tablet")))
         authored.append(authored[-1] + RETURN_S)
         for i in range(1, len(poses)):
             dt = authored[i] - authored[i - 1]
             times.append(times[-1] + max(dt, self._min_duration(poses[i - 1], poses[i])))
         return GestureMotion(name=name, times=np.array(times), poses=poses)
+
+    def rest_pose(self, look: str = "tablet") -> dict[str, float]:
+        """Sitting, the head looking straight at `look` (teacher / tablet), no nod or shake left over."""
+        pan, tilt = look_at(self.scene.world_to_torso(self._look_target(look)), self.model)
+        return {**SITTING_POSE, "head_pan": pan, "head_tilt": tilt}
 
     def _min_duration(self, a: dict[str, float], b: dict[str, float]) -> float:
         v = self.model.velocity

@@ -7,7 +7,7 @@ import pytest
 from robot.behaviour import (BEHAVIOURS_PATH, EMOTIONS, EVENTS, BehaviourError, Behaviours, event_for_shot,
                              load_behaviours)
 from robot.ik import gaze_error_deg
-from robot.model import SITTING_POSE, DarwinModel
+from robot.model import HEAD_JOINTS, SITTING_POSE, DarwinModel
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +45,22 @@ def test_gestures_respect_the_servo_speed_and_return_to_sitting(repertoire, mode
         q = np.array([[j[n] for n in names] for j in map(motion.sample, ts)])
         v = np.abs(np.diff(q, axis=0)) / dt
         assert np.all(v <= np.array([model.velocity[n] for n in names]) + 1e-9), (emotion, name)
-        assert motion.sample(motion.duration) == pytest.approx(SITTING_POSE)
+        end = motion.sample(motion.duration)
+        assert {n: end[n] for n in names if n not in HEAD_JOINTS} == pytest.approx(
+            {n: SITTING_POSE[n] for n in names if n not in HEAD_JOINTS})
         assert v.max() > 0.2, (emotion, name)  # it visibly moves
+
+
+def test_every_behaviour_ends_looking_straight_at_its_last_gaze_target(repertoire, model):
+    scene = repertoire.scene
+    targets = {"teacher": scene.teacher_face, "tablet": scene.tablet.uv_to_world(0.5, 0.5)}
+    for emotion, name, motion in _all_motions(repertoire):
+        keys = repertoire.data.emotions[emotion].gestures[name]
+        look = next((k.look for k in reversed(keys) if k.look), "tablet")
+        end = motion.sample(motion.duration)
+        assert model.limit_violations(end) == [], (emotion, name)
+        error = gaze_error_deg(end["head_pan"], end["head_tilt"], scene.world_to_torso(targets[look]), model)
+        assert error < 0.5, (emotion, name, look, error)  # no nod, shake or slump left in the head
 
 
 def test_gestures_start_from_the_current_pose(repertoire):

@@ -173,3 +173,17 @@ def test_close_announces_jobs_that_finished_unannounced(make_session):
     assert s.worker.wait_idle()   # the case is committed, but no tick has announced it yet
     s.close()
     assert "/learner/case_added" in seen
+
+
+def test_his_turn_after_a_gesture_starts_and_ends_in_a_natural_pose(make_session):
+    """His reaction's gesture plays out before his arm moves, and the touch returns to the gesture's
+    rest (sitting, looking straight at its target), never to a pose frozen mid-nod or mid-cheer."""
+    s = make_session(ask_for_help=False)
+    demonstrate(s)
+    run_until(s, lambda: s.body._gesture is not None, 30)   # he reacts to the teacher's shot
+    gesture = s.body._gesture
+    run_until(s, lambda: s.phase == "moving", 30)
+    run_until(s, lambda: s.body.finger_on_screen() or s.body._gesture is None, 30)
+    assert s.body._gesture is None, "the touch must not cut his gesture short"
+    run_until(s, lambda: s.body._traj is None, 60)             # the touch is over, his arm is back
+    assert s.body.joints() == pytest.approx(gesture.poses[-1], abs=1e-6)
