@@ -40,11 +40,12 @@ Where the three Science Birds code lines differ, this game chooses (tables in `w
 - Randomness: none in the physics. `seed` drives only the cosmetic idle hops of the waiting birds.
 
 Same level, same calls: same outcome, on the same machine, snapshots or not. A pickled pymunk world is
-not the world it was pickled from: sleeping bodies wake without their remembered contacts, shapes get new
-hash ids (which order the spatial index and so the solver), polygons come back with their vertices
-re-ordered by the convex hull. So every live world is one rebuilt from its own pickle: a new game after
-settling, and the game after each `snapshot()`. A fresh, a snapshotted and a restored game then continue
-from the same state, and a second snapshot pickles to the same bytes as the first.
+not the world it was pickled from: sleeping bodies lose their contact memory and sleep each on its own,
+shapes get new hash ids (which order the spatial index and so the solver), constraints lose their
+warm-start impulses, polygons come back with the convex hull's vertex order. So the game continues from
+a world rebuilt from its own pickle at fixed points, whether or not anyone takes a snapshot: after the
+level settles and after each shot resolves. A snapshot is the last such checkpoint plus the actions and
+steps since; `restore()` rebuilds the checkpoint and replays them, and `snapshot()` touches nothing.
 """
 from __future__ import annotations
 
@@ -560,6 +561,26 @@ def _box_world(x, y, angle, w, h) -> list[tuple[float, float]]:
             for px, py in ((-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2))]
 
 
+def _pickle_world(w: _World) -> bytes:
+    sleeping = [tid for tid, t in w.things.items() if t.body.is_sleeping]
+    return pickle.dumps((w, sleeping), protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _unpickle_world(data: bytes) -> _World:
+    w, sleeping = pickle.loads(data)
+    for tid in sleeping:    # pymunk pickles is_sleeping but does not act on it
+        w.things[tid].body.sleep()
+    return w
+
+
+def _advance(w: _World, steps: int) -> None:
+    """Step a replayed world up to step count `steps`; a checkpoint is taken at every resolution, so a
+    replay that resolves a shot is not of this game's history."""
+    while w.steps < steps:
+        if w.step_once() is not None:
+            raise ValueError(f"snapshot does not replay: a shot resolved at step {w.steps} of {steps}")
+
+
 class Game:
     """One level being played. Headless: `launch()` runs a shot to rest; real time: `fire()`, `step()`."""
 
@@ -568,7 +589,7 @@ class Game:
         self.seed = seed
         self._w = _World(level, seed)
         self._settle()
-        self.snapshot()     # play continues from the rebuilt world, as after any snapshot
+        self._rebuild()
 
     def _settle(self) -> None:
         w = self._w
@@ -627,21 +648,31 @@ class Game:
 
     # --- snapshots -----------------------------------------------------------------------------
 
+    def _rebuild(self) -> None:
+        """Continue from the world rebuilt from its own pickle, the checkpoint every restore starts from.
+        Done at the start and after each shot, snapshot or not, so every game shares one future."""
+        self._checkpoint = _pickle_world(self._w)
+        self._w = _unpickle_world(self._checkpoint)
+        self._log: list[tuple[int, str, tuple]] = []     # actions since the checkpoint: (step, name, args)
+
     def snapshot(self) -> bytes:
-        """The exact game state. The live game is replaced by the world rebuilt from it, so continuing
-        from here and restoring later give the same future."""
-        sleeping = [tid for tid, t in self._w.things.items() if t.body is not None and t.body.is_sleeping]
-        snap = pickle.dumps((self.level.path, self._w, sleeping), protocol=pickle.HIGHEST_PROTOCOL)
-        self.restore(snap)
-        return snap
+        """The exact game state: the last checkpoint, the actions since and the steps taken. The live world
+        is left as it is, so taking a snapshot changes nothing."""
+        return pickle.dumps((self.level.path, self._checkpoint, tuple(self._log), self._w.steps, self._w.acc),
+                            protocol=pickle.HIGHEST_PROTOCOL)
 
     def restore(self, snap: bytes) -> None:
-        path, w, sleeping = pickle.loads(snap)
+        """Return to a snapshot: rebuild its checkpoint and replay the actions and steps since."""
+        path, checkpoint, log, steps, acc = pickle.loads(snap)
         if path != self.level.path:
             raise ValueError(f"snapshot is of level {path!r}, this game plays {self.level.path!r}")
-        for tid in sleeping:    # pymunk pickles is_sleeping but does not act on it
-            w.things[tid].body.sleep()
-        self._w = w
+        w = _unpickle_world(checkpoint)
+        for at, name, args in log:
+            _advance(w, at)
+            getattr(w, name)(*args)
+        _advance(w, steps)
+        w.acc = acc
+        self._w, self._checkpoint, self._log = w, checkpoint, list(log)
 
     # --- actions -------------------------------------------------------------------------------
 
@@ -652,31 +683,38 @@ class Game:
             out = self._w.step_once()
             if out is not None:
                 self._w.acc = 0.0
+                self._rebuild()
                 return out
 
     def fire(self, angle_deg: float, power: float) -> None:
         """Start a shot without stepping (real-time play)."""
         self._w.fire(angle_deg, power)
+        self._log.append((self._w.steps, "fire", (angle_deg, power)))
 
     def tap(self) -> bool:
-        return self._w.tap()
+        used = self._w.tap()
+        if used:
+            self._log.append((self._w.steps, "tap", ()))
+        return used
 
     def step(self, seconds: float) -> list[ShotOutcome]:
         """Advance game time by `seconds` in fixed steps (the remainder carries over); resolved shots."""
         if not math.isfinite(seconds) or seconds < 0:
             raise ValueError(f"step seconds {seconds!r} must be a finite number >= 0")
-        w = self._w
-        if w.phase in ("won", "lost"):
+        if self._w.phase in ("won", "lost"):
             return []
-        w.acc += seconds
+        self._w.acc += seconds
         events = []
-        while w.acc >= catalog.DT - 1e-12:
-            w.acc -= catalog.DT
-            out = w.step_once()
+        while self._w.acc >= catalog.DT - 1e-12:
+            self._w.acc -= catalog.DT
+            out = self._w.step_once()
             if out is not None:
                 events.append(out)
-                if w.phase in ("won", "lost"):
-                    w.acc = 0.0
+                over = self._w.phase in ("won", "lost")
+                if over:
+                    self._w.acc = 0.0
+                self._rebuild()
+                if over:
                     break
         return events
 
