@@ -43,9 +43,10 @@ Same level, same calls: same outcome, on the same machine, snapshots or not. A p
 not the world it was pickled from: sleeping bodies lose their contact memory and sleep each on its own,
 shapes get new hash ids (which order the spatial index and so the solver), constraints lose their
 warm-start impulses, polygons come back with the convex hull's vertex order. So the game continues from
-a world rebuilt from its own pickle at fixed points, whether or not anyone takes a snapshot: after the
-level settles and after each shot resolves. A snapshot is the last such checkpoint plus the actions and
-steps since; `restore()` rebuilds the checkpoint and replays them, and `snapshot()` touches nothing.
+a world rebuilt from its own pickle at fixed points, whether or not anyone takes a snapshot: once the
+level has settled and after each shot resolves (before the world is next advanced or snapshotted). A
+snapshot is the last such checkpoint plus the actions and steps since; `restore()` rebuilds the
+checkpoint and replays them, and `snapshot()` leaves the live world's future as it was.
 """
 from __future__ import annotations
 
@@ -589,7 +590,8 @@ class Game:
         self.seed = seed
         self._w = _World(level, seed)
         self._settle()
-        self._rebuild()
+        self._checkpoint: bytes | None = None    # pickled world every restore starts from; None: due
+        self._log: list[tuple[int, str, tuple]] = []     # actions since the checkpoint: (step, name, args)
 
     def _settle(self) -> None:
         w = self._w
@@ -648,17 +650,22 @@ class Game:
 
     # --- snapshots -----------------------------------------------------------------------------
 
-    def _rebuild(self) -> None:
-        """Continue from the world rebuilt from its own pickle, the checkpoint every restore starts from.
-        Done at the start and after each shot, snapshot or not, so every game shares one future."""
-        self._checkpoint = _pickle_world(self._w)
-        self._w = _unpickle_world(self._checkpoint)
-        self._log: list[tuple[int, str, tuple]] = []     # actions since the checkpoint: (step, name, args)
+    def _live(self) -> _World:
+        """The world to advance or snapshot. When a checkpoint is due (the level has settled or a shot
+        has resolved) the world is first rebuilt from its own pickle, snapshot or not, so that every game
+        continues from a rebuilt world. Due, not taken at once: a shot imagined and then undone by
+        `restore()` never pays for it."""
+        if self._checkpoint is None:
+            self._checkpoint = _pickle_world(self._w)
+            self._w = _unpickle_world(self._checkpoint)
+            self._log = []
+        return self._w
 
     def snapshot(self) -> bytes:
         """The exact game state: the last checkpoint, the actions since and the steps taken. The live world
-        is left as it is, so taking a snapshot changes nothing."""
-        return pickle.dumps((self.level.path, self._checkpoint, tuple(self._log), self._w.steps, self._w.acc),
+        goes on as it would have, so taking a snapshot changes nothing."""
+        w = self._live()
+        return pickle.dumps((self.level.path, self._checkpoint, tuple(self._log), w.steps, w.acc),
                             protocol=pickle.HIGHEST_PROTOCOL)
 
     def restore(self, snap: bytes) -> None:
@@ -678,23 +685,26 @@ class Game:
 
     def launch(self, angle_deg: float, power: float, tap_at: float | None = None) -> ShotOutcome:
         """Fire and simulate until the shot resolves. `tap_at`: seconds after launch to use the power."""
-        self._w.fire(angle_deg, power, tap_at)
+        w = self._live()
+        w.fire(angle_deg, power, tap_at)
         while True:
-            out = self._w.step_once()
+            out = w.step_once()
             if out is not None:
-                self._w.acc = 0.0
-                self._rebuild()
+                w.acc = 0.0
+                self._checkpoint = None
                 return out
 
     def fire(self, angle_deg: float, power: float) -> None:
         """Start a shot without stepping (real-time play)."""
-        self._w.fire(angle_deg, power)
-        self._log.append((self._w.steps, "fire", (angle_deg, power)))
+        w = self._live()
+        w.fire(angle_deg, power)
+        self._log.append((w.steps, "fire", (angle_deg, power)))
 
     def tap(self) -> bool:
-        used = self._w.tap()
+        w = self._live()
+        used = w.tap()
         if used:
-            self._log.append((self._w.steps, "tap", ()))
+            self._log.append((w.steps, "tap", ()))
         return used
 
     def step(self, seconds: float) -> list[ShotOutcome]:
@@ -703,19 +713,19 @@ class Game:
             raise ValueError(f"step seconds {seconds!r} must be a finite number >= 0")
         if self._w.phase in ("won", "lost"):
             return []
-        self._w.acc += seconds
+        w = self._live()
+        w.acc += seconds
         events = []
-        while self._w.acc >= catalog.DT - 1e-12:
-            self._w.acc -= catalog.DT
-            out = self._w.step_once()
+        while w.acc >= catalog.DT - 1e-12:
+            w.acc -= catalog.DT
+            out = w.step_once()
             if out is not None:
                 events.append(out)
-                over = self._w.phase in ("won", "lost")
-                if over:
-                    self._w.acc = 0.0
-                self._rebuild()
-                if over:
+                self._checkpoint = None
+                if w.phase in ("won", "lost"):
+                    w.acc = 0.0
                     break
+                w = self._live()
         return events
 
     # --- drawing -------------------------------------------------------------------------------
