@@ -153,7 +153,7 @@ class _Shot:
 
 class _Space(pymunk.Space):
     """A pymunk space that pickles its contact cache in shape order. pymunk lists the cached arbiters in
-    hash-set order, which follows memory addresses; sorted, equal worlds pickle to equal bytes."""
+    hash-set order, which follows memory addresses; sorted, a checkpoint does not depend on them."""
 
     def __getstate__(self):
         d = super().__getstate__()
