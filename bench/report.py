@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shlex
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench import results as R  # noqa: E402
+from bench.speed_physics import shared_levels_dir  # noqa: E402
 
 SHOT_COLUMNS = ("teacher", "strategy", "seed", "phase", "level", "round", "shot", "query", "k", "reuse",
                 "source", "kind", "angle", "power", "score_gained", "level_score", "won", "log_score",
@@ -21,9 +23,26 @@ PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (rando
 
 
 def shown(path: str) -> str:
-    """A level path as the report shows it: relative to the working directory when inside it."""
+    """A level path as the report shows it: relative to the working directory when inside it, else relative
+    to the shared levels folder (the real Science Birds levels) when inside that, else as given."""
     rel = os.path.relpath(path)
-    return path if rel.startswith("..") else rel
+    if not rel.startswith(".."):
+        return rel
+    return in_shared(path) or path
+
+
+def in_shared(path: str) -> str | None:
+    """`path` relative to the shared levels folder (e.g. `sciencebirds/<repo>/level-3.xml`), or None."""
+    root = shared_levels_dir()
+    if root is None:
+        return None
+    rel = os.path.relpath(os.path.abspath(path), root.parent)
+    return None if rel.startswith("..") else rel
+
+
+def shown_command(command: str) -> str:
+    """The command line with every file argument shown as `shown` shows level paths."""
+    return shlex.join(shown(t) if os.path.isfile(t) else t for t in shlex.split(command))
 
 
 def fmt(ms: tuple) -> str:
@@ -144,12 +163,16 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
     demos = R.demonstrations_summary(results)
     strategies = strategies_in(results)
     lines = [f"# Table I reproduction: {meta['teacher']} teacher, {meta['seeds']} seed(s)", ""]
-    lines += [f"Command: `{meta['command']}`  ", f"Wall time: {meta['seconds']:.0f} s on {meta['machine']}  ",
+    lines += [f"Command: `{shown_command(meta['command'])}`  ",
+              f"Wall time: {meta['seconds']:.0f} s on {meta['machine']}  ",
               f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}", "",
               "For reference, the paper (33 participants, k = 4): Robot A 4.89 ± 0.86, Robot B 3.96 ± 1.46, "
               "Robot C 2.85 ± 0.84; demonstrations A 21.17, B 29.17, C 24.15.", ""]
     lines += ["## Levels", "", "Evaluation levels (taught in this order; Table I query states come from these):", ""]
     lines += [f"- `{shown(p)}`" for p in meta["levels"]]
+    if any(shown(p) == in_shared(p) for p in meta["levels"]):
+        lines += ["", "Levels not in this repository are shown (here and in the command) relative to the shared "
+                  "levels folder, `$TEACHPAD_SHARED/levels` or `../shared/levels` beside the repository."]
     lines += ["", "Tuning levels (used only to choose the parameters listed; never evaluated here):", ""]
     lines += [f"- `{shown(p)}`" for p in meta["tuning_levels"]] or ["- none"]
     lines += ["", meta.get("tuning_note", ""), ""]
@@ -264,8 +287,9 @@ def findings(t1: dict, demos: dict, diag: dict, paired: dict) -> list[str]:
                    f"kNN's under equal weights in {diag['adaptive']['same_as_knn']:.0%} of cases.")
     if "adaptive" in demos and "knn" in demos:
         a, b = demos["adaptive"]["total"][0], demos["knn"]["total"][0]
-        out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f} "
-                   f"({(b - a) / b * 100 if b else 0:+.0f}% fewer with adaptive; the paper: 38% fewer).")
+        saved = (b - a) / b * 100 if b else 0
+        out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f} ({abs(saved):.0f}% "
+                   f"{'fewer' if saved >= 0 else 'more'} with adaptive; the paper: 38% fewer).")
     return out
 
 

@@ -35,11 +35,11 @@ def test_same_seed_same_shot_and_imagining_changes_nothing(levels):
     before = state_packet(game, 0)
     a = Skilled().choose(game, np.random.default_rng(5))
     assert state_packet(game, 0) == before  # the candidates were simulated and undone
-    # compared with a game that was snapshotted too: a pickled pymunk world forgets its contact
-    # caches, so copying a world (not imagining on it) is what changes its future
+    # imagining and snapshotting leave the future alone: the same shot scores the same as on a
+    # game that was snapshotted once and on one that was never copied
     copied = Game(level)
     copied.snapshot()
-    assert game.launch(a.angle, a.power) == copied.launch(a.angle, a.power)
+    assert game.launch(a.angle, a.power) == copied.launch(a.angle, a.power) == Game(level).launch(a.angle, a.power)
     assert Skilled().choose(Game(level), np.random.default_rng(5)) == a
     assert Skilled().choose(Game(level), np.random.default_rng(6)) != a
     n1 = [Novice().choose(Game(level), np.random.default_rng(s)) for s in range(4)]
