@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import viser
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
 from app.session import MODE_LABELS, MODES, Session
@@ -25,6 +26,14 @@ from app.session import MODE_LABELS, MODES, Session
 CASE_ROWS = 25
 PLOT_SIZE = (4.2, 2.6)
 MAX_SPEC_BYTES = 1_000_000
+# viser draws a multiline text as at most 6 wrapped lines; the spec editor is the panel's only one, and
+# XML needs room: a tall, scrolling, unwrapped monospace editor (autosize sets an !important inline
+# height, which a min-height still overrides).
+SPEC_EDITOR_CSS = """<style>
+.mantine-Textarea-input { min-height: 55vh !important; max-height: none !important; overflow: auto !important;
+  white-space: pre !important; font-family: ui-monospace, Menlo, Consolas, monospace !important;
+  font-size: 11px !important; line-height: 1.35 !important; }
+</style>"""
 
 
 def allowed_path(text: str, roots: list[Path], suffix: str) -> Path:
@@ -104,6 +113,7 @@ class Panel:
 
     def _spec_tab(self, gui) -> None:
         s = self.session
+        gui.add_html(SPEC_EDITOR_CSS)
         self.spec_text = gui.add_text("Feature spec", s.spec_text, multiline=True)
         gui.add_button("Check").on_click(lambda e: self._check())
         gui.add_button("Apply").on_click(lambda e: self._apply())
@@ -322,6 +332,8 @@ def retrieval_png(retrieval, retrieval_all: dict, case_scores: dict[int, float])
         if got:
             ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved")
         ax.legend(fontsize=7)
+        _log_score_axis(ax, case_scores.values())
+        ax.set_xlim(left=0.0)  # distances start at the query itself
     ax.set_xlabel("distance to query")
     ax.set_ylabel("log10(1 + score)")
     ax.set_title("Last retrieval", fontsize=9)
@@ -335,14 +347,26 @@ def growth_png(library_size: list, darwin_scores: list) -> np.ndarray:
     if library_size:
         times = [t / 60.0 for t, _ in library_size]
         top.step(times, [n for _, n in library_size], where="post", color="#4a7bd0")
+    top.yaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
+    top.set_ylim(bottom=0)
     top.set_xlabel("session time (min)", fontsize=8)
     top.set_ylabel("cases", fontsize=8)
     top.set_title("Case library", fontsize=9)
     if darwin_scores:
-        bottom.plot([a for a, _ in darwin_scores], [math.log10(1 + max(0, v)) for _, v in darwin_scores], "o-",
-                    color="#d04a4a")
+        logs = [math.log10(1 + max(0, v)) for _, v in darwin_scores]
+        bottom.plot([a for a, _ in darwin_scores], logs, "o-", color="#d04a4a")
+        bottom.set_xlim(0.5, max(len(darwin_scores), 1) + 0.5)
+        _log_score_axis(bottom, logs)
+    bottom.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     bottom.set_xlabel("Darwin's attempt", fontsize=8)
     bottom.set_ylabel("log10(1 + score)", fontsize=8)
     bottom.set_title("Darwin's score per attempt", fontsize=9)
     fig.tight_layout()
     return _png(fig)
+
+
+def _log_score_axis(ax, log_scores) -> None:
+    """A log-score axis from 0 (no score) to a little over the best, at least to 1: a row of zeros is
+    drawn on the floor, not in the middle of a +-0.04 range."""
+    top = max([1.0, *log_scores])
+    ax.set_ylim(-0.05 * top, top * 1.1)

@@ -29,6 +29,7 @@ SCREEN_NODE = "/tablet/screen"
 GAME_ROOT = "/tablet/game"
 SPEECH_NODE = "/darwin_speech"
 FINGER_NODE = "/fingertip"
+SPEECH_ABOVE_TORSO = (0.0, 0.0, 0.15)   # torso frame: just over Darwin's head
 LAYER_M = 0.0006        # height of the game's drawing above the glass (avoids z-fighting)
 OBJECT_THICKNESS_M = 0.0006
 ENVIRONMENT_INTENSITY = 0.3
@@ -177,8 +178,8 @@ class Scene:
         self.urdf = ViserUrdf(server, urdf, root_node_name=ROBOT_ROOT)
         self.joint_names = tuple(self.urdf.get_actuated_joint_names())
         self._last_q = None
-        self.speech = s.add_label(SPEECH_NODE, "", position=room.torso_to_world((0.0, 0.0, 0.17)),
-                                  anchor="bottom-center", font_screen_scale=1.1, visible=False)
+        self.speech = s.add_label(SPEECH_NODE, "", position=room.torso_to_world(SPEECH_ABOVE_TORSO),
+                                  anchor="bottom-center", font_screen_scale=1.4, visible=False)
         self.finger = s.add_icosphere(FINGER_NODE, radius=0.006, color=(255, 120, 0), visible=False)
         self.trajectory = s.add_point_cloud(f"{GAME_ROOT}/trajectory", np.zeros((1, 3), np.float32),
                                             (255, 255, 255), point_size=0.0009, point_shape="circle",
@@ -308,8 +309,11 @@ class Scene:
         if len(traj) < 2:
             self.trajectory.visible = False
             return
-        pts = np.array([tablet_space.px_to_local(self.pose, game.screen.world_to_px((x, y)), LAYER_M * 1.5)
-                        for x, y in traj], np.float32)
+        on_screen = trajectory_px(game.screen, traj)
+        if len(on_screen) < 2:
+            self.trajectory.visible = False
+            return
+        pts = np.array([tablet_space.px_to_local(self.pose, px, LAYER_M * 1.5) for px in on_screen], np.float32)
         self.trajectory.points = pts
         self.trajectory.colors = np.tile(np.array([255, 255, 255], np.uint8), (len(pts), 1))
         self.trajectory.visible = True
@@ -343,7 +347,7 @@ class Scene:
             self.finger.visible = False
         if view.speech != self._last_speech:
             self._last_speech = view.speech
-            self.speech.text = view.speech
+            self.speech.text = f"Darwin: “{view.speech}”" if view.speech else ""
             self.speech.visible = bool(view.speech)
 
     # ---- cameras ------------------------------------------------------------------------------
@@ -385,3 +389,13 @@ def hud_image(score: int, birds_left: int, level_name: str, phase: str) -> np.nd
     label = {"won": "Level cleared!", "lost": "Out of birds"}.get(phase, level_name)
     draw.text((600, 9), label[:22], fill=(30, 30, 60), font=font)
     return np.asarray(img)
+
+
+def trajectory_px(screen: Screen, points) -> np.ndarray:
+    """The pixels of a flight path's points (game world units) that lie on the screen: the path of a
+    bird that left the level is not drawn on the bezel or in the air beside the tablet."""
+    if len(points) == 0:
+        return np.zeros((0, 2))
+    px = screen.world_to_px(np.asarray(points, dtype=float).reshape(-1, 2))
+    inside = (px[:, 0] >= 0) & (px[:, 0] <= SCREEN_W) & (px[:, 1] >= 0) & (px[:, 1] <= SCREEN_H)
+    return px[inside]
