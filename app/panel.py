@@ -223,8 +223,8 @@ class Panel:
             busy, error = s.busy, s.last_error
         self.status.content = f"**{html.escape(status)}**" + (f" - {busy}" if busy else "") + (
             f"\n\n<span style='color:#b00'>{html.escape(error)}</span>" if error else "")
-        self.conversation.content = "\n\n".join(
-            f"**{html.escape(who)}:** {html.escape(text)}" for _, who, text in convo[::-1]) or "_Nothing said yet._"
+        self.conversation.content = "**Conversation** (newest first)\n\n" + ("\n\n".join(
+            conversation_line(who, text) for _, who, text in convo[::-1]) or "_Nothing said yet._")
         if self.level.options != self._level_names():
             self.level.options = self._level_names()
         if self.level.value != self._level_names()[s.level_index]:
@@ -259,6 +259,14 @@ class Panel:
                 self.weights_plot.image, self.retrieval_plot.image, self.growth_plot.image = images
 
         s.worker.submit(read_and_draw, done, lane="slow")
+
+
+def conversation_line(who: str, text: str) -> str:
+    """One line of the conversation: what someone said in bold-named speech; what the tablet or the
+    learner reports (shots, spec and library actions) in grey italics."""
+    if who in ("tablet", "learner"):
+        return f"<span style='color:#666'><i>{html.escape(text)}</i></span>"
+    return f"**{html.escape(who)}:** {html.escape(text)}"
 
 
 def _whole(value) -> int:
@@ -333,7 +341,8 @@ def retrieval_png(retrieval, retrieval_all: dict, case_scores: dict[int, float])
             ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved")
         ax.legend(fontsize=7)
         _log_score_axis(ax, case_scores.values())
-        ax.set_xlim(left=0.0)  # distances start at the query itself
+        shown = [*all_d.values(), *map(float, retrieval.distances)]
+        ax.set_xlim(0.0, max([1e-6, *shown]) * 1.08)  # from the query itself; the farthest case not on the edge
     ax.set_xlabel("distance to query")
     ax.set_ylabel("log10(1 + score)")
     ax.set_title("Last retrieval", fontsize=9)

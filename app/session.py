@@ -284,7 +284,8 @@ class Session:
             return
         self.phase = "flying"
         who = {"teacher": "Teacher", "robot": "Darwin"}[source]
-        self.note(who, f"shot at {touch.angle:.0f} degrees, power {touch.power:.2f}")
+        # the tablet reports the shot, so the conversation shows it as an event, not as something said
+        self.note("tablet", f"{who} shot at {touch.angle:.0f} degrees, power {touch.power:.2f}")
         if source == "teacher":
             self._acquire(state_xml, touch_xml, touch, released)
         else:

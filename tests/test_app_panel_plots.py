@@ -45,3 +45,10 @@ def test_the_flight_path_is_drawn_only_on_the_screen():
     px = trajectory_px(screen, inside + outside)
     assert px.shape == (2, 2) and np.allclose(px, [(100.0, 300.0), (900.0, 700.0)])
     assert trajectory_px(screen, []).shape == (0, 2)
+
+
+def test_the_conversation_tells_speech_from_reported_events():
+    said = panel.conversation_line("Darwin", "I got it! <b>")
+    shot = panel.conversation_line("tablet", "Darwin shot at 26 degrees, power 0.85")
+    assert said == "**Darwin:** I got it! &lt;b&gt;"
+    assert "<i>Darwin shot at 26 degrees" in shot and "**" not in shot
