@@ -75,9 +75,9 @@ def section() -> list[Measurement]:
                                    1e3 * cpu / max(frames, 1), "ms", note=f"{frames} frames"))
             out.append(Measurement(SECTION, "server CPU share of one core at 30 Hz", 100 * cpu / wall, "%",
                                    target="<= 40 %"))
-            commits, turns = [], []
+            commits, turns = [], {True: [], False: []}
             c1, t1 = time.process_time(), time.perf_counter()
-            for _ in range(3):
+            for round_ in range(4):
                 _wait(lambda: ws.session.phase == "teacher" and ws.session.tablet.game.phase == "aiming", 30)
                 _teacher_shot(ws.session)
                 ws.session.worker.wait_idle()
@@ -87,10 +87,15 @@ def section() -> list[Measurement]:
                 _wait(lambda: ws.session.phase in ("teacher", "over"), 30)
                 if ws.session.phase == "over":
                     ws.session.restart_level()
+                # Every other turn is asked for while Darwin still reacts to the teacher's shot: he
+                # finishes his gesture first, so that latency is reported apart from the system's own.
+                at_rest = round_ % 2 == 0
+                if at_rest:
+                    _wait(lambda: not ws.session.body.moving, 10)
                 ws.session.first_motion_latency = None
                 ws.session.start_darwin_turn()
                 if _wait(lambda: ws.session.first_motion_latency is not None, 10):
-                    turns.append(ws.session.first_motion_latency)
+                    turns[at_rest].append(ws.session.first_motion_latency)
                 _wait(lambda: ws.session.phase in ("teacher", "over"), 30)
                 if ws.session.phase == "over":
                     ws.session.restart_level()
@@ -103,11 +108,16 @@ def section() -> list[Measurement]:
                                    1e3 * recent[len(recent) // 2], "ms", note=f"last {len(recent)} frames"))
             out.append(Measurement(SECTION, "frame (tick + draw + panel) while playing, p95",
                                    1e3 * recent[int(0.95 * (len(recent) - 1))], "ms", target="< 33 ms"))
-            out.append(Measurement(SECTION, "teacher release -> case committed (median of 3)",
+            out.append(Measurement(SECTION, f"teacher release -> case committed (median of {len(commits)})",
                                    1e3 * sorted(commits)[len(commits) // 2], "ms", target="<= 20 ms"))
-            if turns:
-                out.append(Measurement(SECTION, "Darwin's turn start -> first motion frame (median)",
-                                       1e3 * sorted(turns)[len(turns) // 2], "ms", target="<= 150 ms"))
+            if turns[True]:
+                out.append(Measurement(SECTION, "Darwin's turn start -> first motion frame, at rest",
+                                       1e3 * sorted(turns[True])[len(turns[True]) // 2], "ms",
+                                       target="<= 150 ms", note="retrieval, reuse and touch planning"))
+            if turns[False]:
+                out.append(Measurement(SECTION, "the same, asked for during his reaction gesture",
+                                       1e3 * sorted(turns[False])[len(turns[False]) // 2], "ms",
+                                       note="he finishes the gesture first"))
             client.close()
         finally:
             ws.stop()
