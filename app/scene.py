@@ -367,13 +367,6 @@ class Scene:
         shift = PANEL_SHIFT_M * right / np.linalg.norm(right)
         return position + shift, target + shift
 
-    def tablet_camera(self, fov: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Square onto the screen, far enough that the screen fills the view: position, look-at, up."""
-        w, h = self.pose.screen_size
-        distance = 0.5 * max(h, w * 0.75) / math.tan(fov / 2) * 1.05
-        c = self.pose.center
-        up = -self.pose.rotation[:, 1]  # screen top
-        return c + distance * self.pose.normal, c.copy(), up
 
 
 def hud_image(score: int, birds_left: int, level_name: str, phase: str) -> np.ndarray:

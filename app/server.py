@@ -22,6 +22,8 @@ from app.serve_cli import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_PORT
 from app.udp import UdpLink
 
 FRAME_HZ = 30.0
+PANEL_FREE_SHARE = 0.6   # of a landscape view's width left of the "large" control panel (420 px of ~1100)
+LANDSCAPE_ASPECT = 1.2   # narrower views (phones upright) get the panel as a bottom sheet
 log = logging.getLogger(__name__)
 TASK = "slingshot"
 
@@ -121,11 +123,20 @@ class Workstation:
             position, look_at = self.scene.teacher_camera()
             up = (0.0, 0.0, 1.0)
         else:
-            position, look_at, up = self.scene.tablet_camera(client.camera.fov)
+            position, look_at, up = self.tablet_view(client)
         with client.atomic():
             client.camera.up_direction = tuple(up)
             client.camera.position = tuple(position)
             client.camera.look_at = tuple(look_at)
+
+    def tablet_view(self, client):
+        """The tablet view's camera for this browser, the control panel's side kept clear in a
+        landscape view. The aspect is what the browser reports; its pixel width is not a page width
+        (viser lowers the render resolution when frames are slow), so the panel's share is fixed."""
+        cam = client.camera
+        aspect = cam.aspect or 4 / 3
+        visible = PANEL_FREE_SHARE if aspect >= LANDSCAPE_ASPECT else 1.0
+        return tablet_space.camera_square_onto(self.scene.pose, cam.fov, aspect, visible)
 
     def _start_udp(self, host: str, port: int, peer: tuple[str, int]) -> None:
         from web_tablet.packets import parse_touch_packet

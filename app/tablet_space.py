@@ -8,6 +8,8 @@ the screen has local z = -h.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from robot.tablet import TabletPose
@@ -54,3 +56,19 @@ def ray_to_px(pose: TabletPose, camera_position, through) -> tuple[float, float]
     if t <= 0:
         return None
     return world_to_px(pose, c + t * d)
+
+
+def camera_square_onto(pose: TabletPose, fov: float, aspect: float = 4 / 3,
+                       visible: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A camera square onto the screen, far enough that the whole screen is in view: position,
+    look-at, up. `fov` is the vertical field of view, `aspect` width / height, and `visible` the share
+    of the view's width left of the control panel: the camera slides along the screen so that the
+    screen sits there, not under the panel."""
+    w, h = pose.screen_size
+    tan_v = math.tan(fov / 2)
+    tan_h = aspect * tan_v
+    distance = 0.5 * max(h / tan_v, w / (tan_h * visible)) * 1.05
+    right = pose.rotation[:, 0]  # screen u: the view's right when square onto it
+    look_at = pose.center + (1.0 - visible) * distance * tan_h * right
+    up = -pose.rotation[:, 1]  # screen top
+    return look_at + distance * pose.normal, look_at, up

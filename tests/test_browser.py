@@ -80,8 +80,9 @@ def client_of(ws):
 
 def tablet_view(page, ws):
     page.get_by_role("button", name="Tablet view").click()
-    want, _, _ = ws.scene.tablet_camera(client_of(ws).camera.fov)
-    wait(lambda: np.allclose(client_of(ws).camera.position, want, atol=1e-3), what="the browser's tablet view")
+    want, _, _ = ws.tablet_view(client_of(ws))
+    wait(lambda: np.allclose(client_of(ws).camera.position, want, atol=1e-3),
+         what=f"the browser's tablet view at {want}, camera at {client_of(ws).camera.position}")
 
 
 def page_point(box, ws, world) -> tuple[float, float]:

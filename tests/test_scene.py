@@ -106,3 +106,27 @@ def test_damage_darkens_and_materials_differ():
 def test_srgb_to_linear_keeps_black_white_and_order():
     out = srgb_to_linear(np.array([[0, 128, 255]], np.uint8))
     assert out[0, 0] == 0 and out[0, 2] == 255 and 0 < out[0, 1] < 128
+
+
+def _project(position, look_at, up, fov, aspect, point):
+    """Normalised view coordinates (x, y in [-1, 1] across the view) of a world point."""
+    fwd = (look_at - position) / np.linalg.norm(look_at - position)
+    right = np.cross(fwd, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, fwd)
+    p = np.asarray(point) - position
+    z = p @ fwd
+    return (p @ right) / (z * aspect * math.tan(fov / 2)), (p @ true_up) / (z * math.tan(fov / 2))
+
+
+@pytest.mark.parametrize("aspect, visible", [(4 / 3, 1.0), (16 / 9, 0.62), (1.0, 0.5)])
+def test_tablet_view_shows_the_whole_screen_left_of_the_panel(aspect, visible):
+    pose, fov = default_scene().tablet, math.radians(50)
+    position, look_at, up = tablet_space.camera_square_onto(pose, fov, aspect, visible)
+    corners = [tablet_space.px_to_world(pose, px) for px in [(0, 0), (SCREEN_W, 0), (0, SCREEN_H), (SCREEN_W, SCREEN_H)]]
+    xy = np.array([_project(position, look_at, up, fov, aspect, c) for c in corners])
+    assert np.all(np.abs(xy[:, 1]) <= 1.0)
+    assert xy[:, 0].min() >= -1.0 and xy[:, 0].max() <= -1.0 + 2 * visible + 1e-9
+    top_left, bottom_left = xy[0], xy[2]
+    assert top_left[1] > bottom_left[1]                  # the screen's top is up in the view
+    assert np.isclose(xy[:, 0].mean(), -1.0 + visible)  # centred in the free part of the view
