@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from learner.relief import learned_weights, self_pairs_excluded
-from learner.retrieval import STRATEGY_CLASSES, Retriever
-from learner.weights import WeightFit
+from learner.relief import LearnedWeightsRetriever, mean_one, self_pairs_excluded
 
 
 def _loss_grad(w, feature_d, solution_d, allowed, lam):
@@ -60,18 +58,13 @@ def softnn_weights(feature_d: np.ndarray, solution_d: np.ndarray, lam: float = 1
         step *= 1.5
         if moved < 1e-9 * max(w.max(), 1e-12):
             break
-    if w.sum() <= 0:
-        return np.ones(n_features)
-    return w * (n_features / w.sum())
+    return mean_one(w)
 
 
-class SoftNNRetriever(Retriever):
+class SoftNNRetriever(LearnedWeightsRetriever):
     """Retrieval with diagonal soft-nearest-neighbour (MLKR-style) weights."""
     strategy = "softnn"
 
-    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
-        return learned_weights(self, lambda D, Y, allowed: softnn_weights(D, Y, allowed=allowed),
-                               space, store, n)
-
-
-STRATEGY_CLASSES.setdefault(SoftNNRetriever.strategy, SoftNNRetriever)
+    @staticmethod
+    def learn(D, Y, allowed):
+        return softnn_weights(D, Y, allowed=allowed)

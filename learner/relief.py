@@ -11,6 +11,8 @@ fall back to equal ones, as the F1 learner does when its fit collapses.
 """
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 
 from learner.retrieval import STRATEGY_CLASSES, Retriever
@@ -23,6 +25,11 @@ def self_pairs_excluded(feature_d: np.ndarray, allowed: np.ndarray | None) -> np
         return np.asarray(allowed, bool)
     m, c = feature_d.shape[:2]
     return ~np.eye(m, c, dtype=bool)
+
+
+def mean_one(w: np.ndarray) -> np.ndarray:
+    """Weights scaled to mean 1 (equal weights, kNN's, are all 1); equal weights if none is positive."""
+    return w * (len(w) / w.sum()) if w.sum() > 0 else np.ones(len(w))
 
 
 def rrelieff_weights(feature_d: np.ndarray, solution_d: np.ndarray, k: int = 10,
@@ -51,9 +58,7 @@ def rrelieff_weights(feature_d: np.ndarray, solution_d: np.ndarray, k: int = 10,
     if n_dc <= 1e-12 or n_dc >= m - 1e-12:
         return np.ones(n_features)  # every neighbour agrees (or none does): nothing to learn from
     w = np.clip(n_dcda / n_dc - (n_da - n_dcda) / (m - n_dc), 0.0, None)
-    if w.sum() <= 0:
-        return np.ones(n_features)
-    return w * (n_features / w.sum())
+    return mean_one(w)
 
 
 def learned_weights(retriever: Retriever, learn, space, store, n: int) -> WeightFit:
@@ -70,13 +75,27 @@ def learned_weights(retriever: Retriever, learn, space, store, n: int) -> Weight
     return wl._calibrated(D, Y, anchors, cands, w, 0.0, False, {}, None, n, 0)
 
 
-class RReliefFRetriever(Retriever):
+class LearnedWeightsRetriever(Retriever):
+    """A retriever whose learned features get the weights of a generic learner `learn(D, Y, allowed)`
+    on the feature distances; a subclass names its strategy and its learner, and is registered."""
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        STRATEGY_CLASSES.setdefault(cls.strategy, cls)
+
+    @staticmethod
+    @abc.abstractmethod
+    def learn(D: np.ndarray, Y: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+        """Weights (K,) from feature distances D (m, c, K), solution distances Y (m, c) and the pairs allowed."""
+
+    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+        return learned_weights(self, self.learn, space, store, n)
+
+
+class RReliefFRetriever(LearnedWeightsRetriever):
     """Retrieval with RReliefF weights on the solution distance."""
     strategy = "rrelieff"
 
-    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
-        return learned_weights(self, lambda D, Y, allowed: rrelieff_weights(D, Y, allowed=allowed),
-                               space, store, n)
-
-
-STRATEGY_CLASSES.setdefault(RReliefFRetriever.strategy, RReliefFRetriever)
+    @staticmethod
+    def learn(D, Y, allowed):
+        return rrelieff_weights(D, Y, allowed=allowed)
