@@ -12,11 +12,10 @@ import pytest
 
 from app.log_reader import in_use, is_finished, read_log, recover, recover_unfinished
 
-# The child: a Recorder that reports each flush (after it reached the file) on stdout, a thread streaming
-# state packets, the main thread committing cases; then it says "ready" and keeps streaming.
-CHILD = textwrap.dedent("""
+# What every child starts with: a Recorder that reports each flush (after it reached the file) on stdout.
+REPORTING = textwrap.dedent("""
     import sys, threading
-    from app.recorder import Recorder, install_shutdown
+    from app.recorder import Recorder
 
     out = threading.Lock()
 
@@ -29,6 +28,12 @@ CHILD = textwrap.dedent("""
         def _flush(self):
             super()._flush()
             say("flushed", self.messages)
+""")
+
+# The child: a thread streaming state packets, the main thread committing cases; then it says "ready"
+# and keeps streaming.
+CHILD = REPORTING + textwrap.dedent("""
+    from app.recorder import install_shutdown
 
     rec = Reporting(sys.argv[1], session_id="crash", flush_interval_s=float(sys.argv[3]))
     if sys.argv[4] == "handlers":
@@ -149,29 +154,17 @@ def test_recover_command_line_on_a_killed_log(tmp_path, capsys):
 
 # A teaching session on the real game, learner and SQLite library, recording as the workstation does;
 # the parent kills it at a random moment while cases are being committed.
-SESSION_CHILD = textwrap.dedent("""
-    import random, sys, threading
+SESSION_CHILD = REPORTING + textwrap.dedent("""
+    import random
     from pathlib import Path
     import web_tablet
-    from app.recorder import Attachment, Recorder
+    from app.recorder import Attachment
     from app.replay import SPEC_ATTACHMENT, learner_metadata
     from learner.core import Learner
     from learner.library import CaseLibrary
     from web_tablet.level import load_level
     from web_tablet.levels import bundled_level_paths
     from web_tablet.tablet import Tablet
-
-    out = threading.Lock()
-
-    def say(*words):
-        with out:
-            sys.stdout.write(" ".join(map(str, words)) + "\\n")
-            sys.stdout.flush()
-
-    class Reporting(Recorder):
-        def _flush(self):
-            super()._flush()
-            say("flushed", self.messages)
 
     spec = (Path(web_tablet.__file__).parent / "default_spec.xml").read_text()
     learner = Learner(spec, CaseLibrary(sys.argv[2], "slingshot"), auto_fit=False)
