@@ -9,6 +9,7 @@ import pytest
 from web_tablet import catalog
 from web_tablet.level import MAX_BYTES, LevelError, load_level, parse_level
 from web_tablet.levels import bundled_level_paths
+from mutation import mutate
 
 GOOD = b"""<?xml version="1.0" encoding="utf-16"?>
 <Level width="2">
@@ -201,16 +202,8 @@ def test_mangled_level_files_give_a_level_or_a_level_error():
     originals = [p.read_bytes() for p in bundled_level_paths()] + [GOOD, GOOD.decode().encode("utf-16")]
     outcomes = {"level": 0, "error": 0}
     for _ in range(400):
-        data = bytearray(rng.choice(originals))
-        for _ in range(rng.randint(1, 5)):
-            pos = rng.randrange(len(data))
-            op = rng.random()
-            if op < 0.4:
-                data[pos] = rng.randrange(256)
-            elif op < 0.7:
-                del data[pos:pos + rng.randint(1, 40)]
-            else:
-                data[pos:pos] = rng.choice([b"<", b">", b'"', b"nan", b"1e999", b"</Level>", b"&x;", b"<!DOCTYPE"])
+        data = mutate(rng, rng.choice(originals), 5, 40,
+                      [b"<", b">", b'"', b"nan", b"1e999", b"</Level>", b"&x;", b"<!DOCTYPE"])
         try:
             parse_level(bytes(data), "m.xml")
             outcomes["level"] += 1

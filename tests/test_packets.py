@@ -11,6 +11,7 @@ from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
 from web_tablet.packets import PacketError
 from web_tablet.tablet import Tablet
+from mutation import mutate
 
 
 @pytest.fixture
@@ -196,16 +197,7 @@ def test_mangled_packets_parse_or_raise_packet_error():
                  packets.shot_result_packet(2, 1.0, "L", 1, g.launch(20.0, 1.0))]
     errors = 0
     for _ in range(400):
-        data = bytearray(rng.choice(originals).encode())
-        for _ in range(rng.randint(1, 4)):
-            pos = rng.randrange(len(data))
-            op = rng.random()
-            if op < 0.4:
-                data[pos] = rng.randrange(256)
-            elif op < 0.7:
-                del data[pos:pos + rng.randint(1, 20)]
-            else:
-                data[pos:pos] = rng.choice([b"<", b'"', b"nan", b"-1", b"&x;", b"\xff"])
+        data = mutate(rng, rng.choice(originals).encode(), 4, 20, [b"<", b'"', b"nan", b"-1", b"&x;", b"\xff"])
         try:
             packets.parse_packet(bytes(data))
         except PacketError:
