@@ -8,6 +8,7 @@ import time
 
 from web_tablet.game import Game, LaunchError, check_launch
 from web_tablet.level import Level, LevelError, load_level
+from web_tablet.variants import ATTEMPTS, SHIFT, Options, VariantError, manifest_path, variant_path, write_variants
 
 
 def register(sub) -> None:
@@ -18,6 +19,21 @@ def register(sub) -> None:
     info.add_argument("file", metavar="FILE")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=cmd_level_info)
+    variants = level_sub.add_parser(
+        "variants", help="write playable variants of a level: pigs and whole structures moved, settled, checked")
+    variants.add_argument("file", metavar="LEVEL")
+    variants.add_argument("--n", type=int, required=True, help="how many variants (numbered from 1)")
+    variants.add_argument("--seed", type=int, default=0, help="seed of the variants (default 0)")
+    variants.add_argument("--out", required=True, metavar="DIR",
+                          help="write DIR/vNN/<level>.xml and DIR/<level>.variants.json")
+    variants.add_argument("--shift", type=float, default=SHIFT, metavar="UNITS",
+                          help=f"most units a structure or pig moves sideways (default {SHIFT:g})")
+    variants.add_argument("--mirror", action="store_true", help="mirror the spacing of the structures")
+    variants.add_argument("--raise-platforms", type=float, default=0.0, metavar="UNITS",
+                          help="raise each platform clear of the ground, with what stands on it, by up to UNITS")
+    variants.add_argument("--attempts", type=int, default=ATTEMPTS, help="candidates drawn per variant")
+    variants.add_argument("--json", action="store_true", help="print the manifest as JSON")
+    variants.set_defaults(func=cmd_level_variants)
     level.set_defaults(func=lambda args: (level.print_help(), 0)[1])
 
     shoot = sub.add_parser("shoot", help="one shot from a level's start, simulated to rest")
@@ -76,6 +92,37 @@ def cmd_level_info(args) -> int:
         print(f"{title:<10} {len(items) or 'none'}")
         for item in items:
             print(f"  - {item}")
+    return 0
+
+
+def cmd_level_variants(args) -> int:
+    """Exit 0 when every variant was made, 1 when one could not be (each says why), 2 on bad input."""
+    try:
+        if not 1 <= args.n <= 1000:
+            raise ValueError(f"--n {args.n} must be in 1..1000")
+        opts = Options(shift=args.shift, mirror=args.mirror, raise_platforms=args.raise_platforms,
+                       attempts=args.attempts)
+        variants = write_variants(args.file, args.n, args.out, seed=args.seed, opts=opts)
+    except (LevelError, ValueError) as e:
+        if isinstance(e, VariantError):
+            print(f"{args.file}: no variants: {e}", file=sys.stderr)
+            return 1
+        return _fail(str(e))
+    except OSError as e:
+        return _fail(f"--out {args.out}: cannot write: {e.strerror or e}")
+    made = [v for v in variants if v.level is not None]
+    if args.json:
+        print(json.dumps(json.loads(manifest_path(args.out, load_level(args.file)).read_text()), indent=1))
+    else:
+        for v in variants:
+            if v.level is None:
+                print(f"v{v.index:02d}: not made: {v.reason}")
+            else:
+                print(f"v{v.index:02d}: {variant_path(args.out, v.index, v.level)} ({'; '.join(v.moves)})")
+    if len(made) < len(variants):
+        print(f"{args.file}: {len(variants) - len(made)} of {len(variants)} variants could not be made",
+              file=sys.stderr)
+        return 1
     return 0
 
 

@@ -49,13 +49,21 @@ class Screen:
     scale: float         # pixels per world unit
     anchor: tuple[float, float]
 
-    @classmethod
-    def from_level(cls, level: Level) -> "Screen":
-        cam = level.camera
+    @staticmethod
+    def points_shown(level: Level) -> tuple[list[float], list[float]]:
+        """The x values (the bird, the last waiting bird, every object's left and right) and the y values
+        (the bird, every object's top) the view must show."""
         anchor = level.slingshot.anchor
         last_bird = queue_position((level.slingshot.x, level.slingshot.y), len(level.birds), 0.3)[0] - 0.3
         xs = [anchor[0], last_bird] + [o.x + s * o.extent()[0] for o in level.objects() for s in (-1, 1)]
         ys = [anchor[1]] + [o.y + o.extent()[1] for o in level.objects()]
+        return xs, ys
+
+    @classmethod
+    def from_level(cls, level: Level) -> "Screen":
+        cam = level.camera
+        anchor = level.slingshot.anchor
+        xs, ys = cls.points_shown(level)
         reach = max(abs(x - cam.x) for x in xs) + 1.0
         width = min(max(2 * reach, cam.min_width), cam.max_width)
         for _ in range(60):
