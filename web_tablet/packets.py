@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from lxml import etree
 
 from web_tablet.game import PHASES, Game, ShotOutcome
+from web_tablet.structures import structures
 
 MAX_PACKET_BYTES = 2_000_000
 SOURCES = ("teacher", "robot")
@@ -39,7 +40,8 @@ def _text(el: etree._Element) -> str:
 # --- state ---------------------------------------------------------------------------------------
 
 def state_packet(game: Game, seq: int, level_index: int = 0) -> str:
-    """The whole visible game: level, attempt, score, birds, pigs, blocks, TNT with id, pose, health."""
+    """The whole visible game: level, attempt, score, birds, pigs, blocks, TNT with id, pose, health, and
+    the structures they form (`web_tablet.structures`)."""
     root = etree.Element("state", seq=str(seq), time=_f(game.time), level=game.level.name,
                          levelIndex=str(level_index), attempt=str(game.attempt), score=str(game.score),
                          birdsLeft=str(game.birds_left), pigsLeft=str(game.pigs_left), phase=game.phase)
@@ -60,6 +62,13 @@ def state_packet(game: Game, seq: int, level_index: int = 0) -> str:
                              y=_f(pos.y), angle=angle, health=health)
         elif t.kind == "tnt":
             etree.SubElement(groups["tnts"], "tnt", id=t.id, x=_f(pos.x), y=_f(pos.y), angle=angle, health=health)
+    found = structures(game)
+    listed = etree.SubElement(root, "structures", count=str(len(found)))
+    for st in found:
+        cx, cy = st.centre
+        etree.SubElement(listed, "structure", id=st.id, x=_f(round(cx, 4)), y=_f(round(cy, 4)),
+                         width=_f(round(st.right - st.left, 4)), height=_f(round(st.top - st.bottom, 4)),
+                         blocks=str(st.blocks), pigs=str(st.pigs), tnts=str(st.tnts))
     return _text(root)
 
 
@@ -79,6 +88,7 @@ class StatePacket:
     pigs: list[dict] = field(default_factory=list)
     blocks: list[dict] = field(default_factory=list)
     tnts: list[dict] = field(default_factory=list)
+    structures: list[dict] | None = None  # None: a packet from before structures were sent
 
 
 # --- touch ---------------------------------------------------------------------------------------
@@ -247,6 +257,15 @@ def parse_state_packet(text) -> StatePacket:
                        "angle": _float(el, "angle"), "health": _float(el, "health", 0, 1)})
     if p.pigs_left != len(p.pigs):
         raise PacketError(f"state@pigsLeft={p.pigs_left} but the packet lists {len(p.pigs)} pig elements")
+    listed = root.find("structures")
+    if listed is not None:
+        p.structures = [{"id": _attr(el, "id"), "x": _float(el, "x"), "y": _float(el, "y"),
+                         "width": _float(el, "width", 0.0), "height": _float(el, "height", 0.0),
+                         **{k: _int(el, k) for k in ("blocks", "pigs", "tnts")}}
+                        for el in listed.findall("structure")]
+        if _int(listed, "count") != len(p.structures):
+            raise PacketError(f"state/structures@count={listed.get('count')} but the packet lists "
+                              f"{len(p.structures)} structure elements")
     return p
 
 
