@@ -24,5 +24,6 @@ def register(sub, extra_speed_sections=None) -> None:
 
     p.set_defaults(func=run_speed)
 
-    from bench import table1
+    from bench import generalise, table1
     table1.add_parser(bsub)
+    generalise.add_parser(bsub)

@@ -1,4 +1,5 @@
-"""The learners the bench compares, by name, all on the default slingshot spec and the same protocol:
+"""The learners the bench compares, by name, on the same protocol and the default slingshot spec (or
+the specs given with `--spec`):
 
 | name | what retrieves | source |
 |---|---|---|
@@ -17,6 +18,7 @@ so Darwin asks on roughly the 30% of states he is least sure of (the share the l
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +28,7 @@ import learner.relief  # noqa: F401  (registers the "rrelieff" strategy)
 import web_tablet
 from learner.core import Learner
 from learner.library import CaseLibrary
+from learner.spec import Spec, parse_spec
 
 DEFAULT_SPEC = Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
 STRATEGIES = ("adaptive", "knn", "random", "unshrunk", "rrelieff", "softnn", "f2", "ask")
@@ -37,36 +40,35 @@ TUNING_NOTE = ("Tuned on them: the `ask` learner's help threshold, predicted err
                "{ask_samples} proposals there).")
 
 
-def spec_text(strategy: str) -> str:
-    """The default spec, with F2's regression target for the `f2` learner."""
-    text = DEFAULT_SPEC.read_text(encoding="utf-8")
-    if strategy == "f2":
-        if 'target="solution-distance"' not in text:
-            raise ValueError(f"{DEFAULT_SPEC}: no target=\"solution-distance\" to switch to reuse-outcome")
-        text = text.replace('target="solution-distance"', 'target="reuse-outcome"')
-    return text
+def learner_spec(strategy: str, spec_xml: str = "") -> Spec:
+    """The spec a learner uses: the given one (default: the slingshot's default spec), with F2's
+    regression target for the `f2` learner."""
+    spec = parse_spec(spec_xml) if spec_xml else parse_spec(DEFAULT_SPEC.read_bytes(), str(DEFAULT_SPEC))
+    return replace(spec, target="reuse-outcome") if strategy == "f2" else spec
 
 
-def make_learner(strategy: str, library_path: Path, k: int, seed: int) -> Learner:
+def make_learner(strategy: str, library_path: Path, k: int, seed: int, spec_xml: str = "") -> Learner:
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}; known: {', '.join(STRATEGIES)}")
     library = CaseLibrary(library_path, task="slingshot")
-    darwin = Learner(spec_text(strategy), library, strategy=RETRIEVER_OF.get(strategy, strategy), k=k, seed=seed)
+    darwin = Learner(learner_spec(strategy, spec_xml), library, strategy=RETRIEVER_OF.get(strategy, strategy),
+                     k=k, seed=seed)
     if strategy == "unshrunk":
         darwin.retriever.learner.lambdas = UNSHRUNK_LAMBDAS
         darwin.fit()
     return darwin
 
 
-def tuned_parameters(tuning_levels: list[str], teacher: str, seed: int = 10_000) -> dict:
-    """The `ask` threshold from an adaptive learner taught on the tuning levels (never the evaluated ones)."""
+def tuned_parameters(tuning_levels: list[str], teacher: str, seed: int = 10_000, spec_xml: str = "") -> dict:
+    """The `ask` threshold from an adaptive learner taught on the tuning levels (never the evaluated ones),
+    with the given spec (default: the default spec)."""
     from bench.protocol import run_job
     from bench.results import Job
 
     if not tuning_levels:
         raise ValueError("the ask learner needs tuning levels to set its threshold (none given)")
     done = run_job(Job(teacher=teacher, strategy="adaptive", seed=seed, levels=tuple(tuning_levels),
-                       queries_per_level=1, ks=(4,), reuses=("weighted-mean",)))
+                       queries_per_level=1, ks=(4,), reuses=("weighted-mean",), spec=spec_xml))
     conf = [s["confidence"] for s in done.shots if s["phase"] == "darwin"]
     return {"ask_threshold": float(np.quantile(conf, ASK_QUANTILE)), "ask_quantile": ASK_QUANTILE,
             "ask_samples": len(conf)}

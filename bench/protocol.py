@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from bench import results as R
+from bench.cache import DiskCache, digest, file_digest
 from bench.learners import make_learner
 from bench.stopping import Attempt, stop_reason
 from bench.teachers import Novice, make_teacher
@@ -96,12 +97,18 @@ class Run:
     def __init__(self, job: R.Job, library_path: Path):
         self.job = job
         self.teacher = make_teacher(job.teacher)
-        self.learner = make_learner(job.strategy, library_path, job.k_teach, job.seed)
-        self.levels = [load_level(p) for p in job.levels]
-        self.names = unique_names([lv.name for lv in self.levels])
+        self.learner = make_learner(job.strategy, library_path, job.k_teach, job.seed, job.spec)
+        self.paths, self.names, self.level_index = self.teaching_levels()
+        self.levels = [load_level(p) for p in self.paths]
         self.result = R.JobResult(job=job)
         self.threshold = job.params.get("ask_threshold") if job.strategy == "ask" else None
         self.reach = Reach()
+
+    def teaching_levels(self) -> tuple[list[str], list[str], list[int]]:
+        """The level files taught, in order, their names in results, and the index each is played with
+        (the state packets' levelIndex)."""
+        names = unique_names([Path(p).stem for p in self.job.levels])
+        return list(self.job.levels), names, list(range(len(names)))
 
     # ------------------------------------------------------------ teaching
 
@@ -122,26 +129,37 @@ class Run:
 
     def teacher_round(self, i: int, level_round: int) -> int:
         """The teacher plays the level from its start; returns the demonstrations given. A round depends
-        on nothing but (teacher, level, seed, round), so it is played once per process and replayed."""
-        key = (self.job.teacher, self.job.levels[i], i, self.job.seed, level_round)
+        on nothing but (teacher, level, its place, seed, round), so it is played once per process (and,
+        with the job's disk cache, once for every run) and replayed."""
+        key = (self.job.teacher, self.paths[i], i, self.level_index[i], self.job.seed, level_round)
         if key not in TEACHER_ROUNDS:
-            tablet = Tablet(self.levels[i], level_index=i, seed=self.job.seed)
-            rng = np.random.default_rng([self.job.seed, i, level_round, TEACHER_STREAM])
-            shots = []
-            while tablet.game.phase == "aiming":
-                shots.append(self.teacher_shot(tablet, rng, "teach", self.names[i], round=level_round,
-                                               shot=len(shots)))
             if len(TEACHER_ROUNDS) >= TEACHER_ROUND_CACHE:
                 TEACHER_ROUNDS.pop(next(iter(TEACHER_ROUNDS)))
-            TEACHER_ROUNDS[key] = shots
-        for shot in TEACHER_ROUNDS[key]:
-            self.acquire(*shot)
+            TEACHER_ROUNDS[key] = self.cached_round(i, level_round)
+        for state, touch, result, row in TEACHER_ROUNDS[key]:
+            self.acquire(state, touch, result, {**row, "level": self.names[i]})
         return len(TEACHER_ROUNDS[key])
+
+    def cached_round(self, i: int, level_round: int) -> list:
+        if not self.job.cache:
+            return self.play_teacher_round(i, level_round)
+        name = digest(kind="teacher round", teacher=self.job.teacher, level=file_digest(self.paths[i]), place=i,
+                      level_index=self.level_index[i], seed=self.job.seed, round=level_round)
+        return DiskCache(self.job.cache).fetch(
+            "teacher-rounds", name, lambda: {"shots": self.play_teacher_round(i, level_round)})["shots"]
+
+    def play_teacher_round(self, i: int, level_round: int) -> list:
+        tablet = Tablet(self.levels[i], level_index=self.level_index[i], seed=self.job.seed)
+        rng = np.random.default_rng([self.job.seed, i, level_round, TEACHER_STREAM])
+        shots = []
+        while tablet.game.phase == "aiming":
+            shots.append(self.teacher_shot(tablet, rng, "teach", self.names[i], round=level_round, shot=len(shots)))
+        return shots
 
     def darwin_round(self, i: int, level_round: int, demos_so_far: int) -> tuple[Attempt, int]:
         """Darwin plays the level from its start; returns his attempt and the demonstrations he asked for."""
         level = self.names[i]
-        tablet = Tablet(self.levels[i], level_index=i, seed=self.job.seed)
+        tablet = Tablet(self.levels[i], level_index=self.level_index[i], seed=self.job.seed)
         help_rng = np.random.default_rng([self.job.seed, i, level_round, HELP_STREAM])
         asked, shot = 0, 0
         while tablet.game.phase == "aiming":
@@ -168,28 +186,34 @@ class Run:
             shot += 1
         return Attempt(tablet.game.score, tablet.game.phase == "won"), asked
 
-    def solution(self, retrieval, method: str | None = None) -> dict:
-        retriever = self.learner.retriever
+    def solution(self, retrieval, method: str | None = None, learner=None) -> dict:
+        retriever = (learner or self.learner).retriever
         return adapt(retriever.spec, retriever.model_.store, retrieval.rows, retrieval.distances,
                      list(retrieval.weights.values()), method)
 
+    def counted_as(self, i: int) -> str:
+        """The level name the demonstrations and attempts on teaching level i are counted under."""
+        return self.names[i]
+
     def teach_level(self, i: int) -> None:
         attempts: list[Attempt] = []
-        demos, level_round = 0, 0
+        name = self.counted_as(i)
+        before = self.result.demonstrations.get(name, 0)  # on this level's other files, taught earlier
+        demos, level_round = before, 0
         while True:
             if self.threshold is None or level_round == 0:
                 demos += self.teacher_round(i, level_round)
             attempt, asked = self.darwin_round(i, level_round, demos)
             demos += asked
             attempts.append(attempt)
-            self.result.attempts.append({"level": self.names[i], "round": level_round, "demonstrations": demos,
+            self.result.attempts.append({"level": name, "round": level_round, "demonstrations": demos,
                                          "score": attempt.score, "won": attempt.won,
                                          "log_score": R.log_score(attempt.score)})
             reason = stop_reason(attempts, self.job.round_cap)
             level_round += 1
             if reason:
                 break
-        self.result.demonstrations[self.names[i]] = demos
+        self.result.demonstrations[name] = demos
         self.result.stops[self.names[i]] = reason
 
     # ------------------------------------------------------------ Table I
@@ -198,21 +222,35 @@ class Run:
         equal = self.equal_weights()
         for i, level in enumerate(self.levels):
             for q, shots in enumerate(query_shots(level, i, self.job.queries_per_level)):
-                tablet, snap, state = reach_query(level, i, shots)
-                problem = self.learner.encode_problem(state)
-                for k in self.job.ks:
-                    retrieval = self.learner.retrieve(state, k)
-                    self.result.diagnostics.append(self.compare_with_equal(equal, problem, retrieval, k))
-                    for reuse in self.job.reuses:
-                        tablet.game.restore(snap)
-                        sol = self.solution(retrieval, reuse)
-                        touch, _ = fire(tablet, sol["angle"], sol["power"], "robot")
-                        row = shot_row("query", self.names[i], tablet, touch.angle, touch.power, source="robot",
-                                       query=f"{self.names[i]}#{q}", k=k, reuse=reuse,
-                                       confidence=round(retrieval.confidence, 4))
-                        self.result.shots.append(row)
-                        self.result.queries.append({"k": k, "reuse": reuse, "level": self.names[i], "query": q,
-                                                    "log_score": row["log_score"]})
+                self.play_query(self.learner, level, i, shots, self.names[i], q, equal)
+        self.keep_fit()
+
+    def play_query(self, learner, level, level_index: int, shots, name: str, q: int, equal=None, **tags) -> None:
+        """Darwin's adapted solution, at every k and reuse method, from one query state (reached by
+        `shots` from the level's start), each scored log10(1 + score gained); `tags` go into every row.
+        With `equal`, also what the weighting changed against kNN on the same library."""
+        tablet, snap, state = reach_query(level, level_index, shots)
+        problem = learner.encode_problem(state)
+        played: dict = {}  # a launch from this state scores the same every time: play each one once
+        for k in self.job.ks:
+            retrieval = learner.retrieve(state, k)
+            if equal is not None:
+                self.result.diagnostics.append(self.compare_with_equal(equal, problem, retrieval, k))
+            for reuse in self.job.reuses:
+                sol = self.solution(retrieval, reuse, learner)
+                launch = (sol["angle"], sol["power"])
+                if launch not in played:
+                    tablet.game.restore(snap)
+                    touch, _ = fire(tablet, *launch, "robot")
+                    played[launch] = shot_row("query", name, tablet, touch.angle, touch.power, source="robot",
+                                              query=f"{name}#{q}", **tags)
+                row = {**played[launch], "k": k, "reuse": reuse, "confidence": round(retrieval.confidence, 4)}
+                self.result.shots.append(row)
+                self.result.queries.append({"k": k, "reuse": reuse, "level": name, "query": q,
+                                            "log_score": row["log_score"], **tags})
+
+    def keep_fit(self) -> None:
+        """The learned weights and the final weight fit, for the reports."""
         self.result.weights = dict(self.learner.weights)
         fit = self.learner.retriever.model_.fit
         self.result.fit = {"shrinkage": float(fit.shrinkage), "fallback": bool(fit.fallback),
@@ -245,9 +283,13 @@ class Run:
         """Fig. 8: every demonstration's distance to one query state under this strategy's metric, and the
         log score its solution earns when played there; the k nearest marked."""
         i = min(1, len(self.levels) - 1)
-        queries = query_shots(self.levels[i], i, 2)
-        q = len(queries) - 1  # a state a few shots in if the level has one
-        tablet, snap, state = reach_query(self.levels[i], i, queries[q])
+        self.scatter_at(self.levels[i], i, self.names[i])
+
+    def scatter_at(self, level, level_index: int, name: str) -> None:
+        """The Fig. 8 scatter at a state a few shots into `level` (its start if it has none)."""
+        queries = query_shots(level, level_index, 2)
+        q = len(queries) - 1
+        tablet, snap, state = reach_query(level, level_index, queries[q])
         n = len(self.learner.retriever.model_.store)
         everything = self.learner.retrieve(state, n)
         if self.job.strategy == "random":
@@ -257,7 +299,7 @@ class Run:
             sol = store.solution_value(row)
             tablet.game.restore(snap)
             fire(tablet, sol["angle"], sol["power"], "robot")
-            self.result.scatter.append({"query": f"{self.names[i]}#{q}", "distance": dist,
+            self.result.scatter.append({"query": f"{name}#{q}", "distance": dist,
                                         "log_score": R.log_score(tablet.last_outcome.score_gained),
                                         "retrieved": rank < self.job.k_teach})
 
@@ -316,12 +358,12 @@ def oracle_reference(task: tuple[str, int, int]) -> list[dict]:
     return out
 
 
-def run_job(job: R.Job) -> R.JobResult:
+def run_job(job: R.Job, run_class: type[Run] = Run) -> R.JobResult:
     """Teach, evaluate, and (if asked) compute the Fig. 8 scatter; the library lives in a temporary
     SQLite file for the job's lifetime."""
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="teachpad-bench-") as tmp:
-        run = Run(job, Path(tmp) / "cases.sqlite")
+        run = run_class(job, Path(tmp) / "cases.sqlite")
         try:
             for i in range(len(run.levels)):
                 run.teach_level(i)

@@ -16,8 +16,8 @@ import numpy as np  # noqa: E402
 from bench import results as R  # noqa: E402
 from bench.speed_physics import shared_levels_dir  # noqa: E402
 
-SHOT_COLUMNS = ("teacher", "strategy", "seed", "phase", "level", "round", "shot", "query", "k", "reuse",
-                "source", "kind", "angle", "power", "score_gained", "level_score", "won", "log_score",
+SHOT_COLUMNS = ("teacher", "strategy", "spec", "seed", "phase", "protocol", "level", "round", "shot", "query", "k",
+                "reuse", "source", "kind", "angle", "power", "score_gained", "level_score", "won", "log_score",
                 "demonstrations_so_far", "confidence", "asked", "reach_gap_mm")
 PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (random)"}  # the paper's robots
 
@@ -45,6 +45,11 @@ def shown_command(command: str) -> str:
     return shlex.join(shown(t) if os.path.isfile(t) else t for t in shlex.split(command))
 
 
+def spec_text(meta: dict) -> str:
+    names = meta.get("specs") or []
+    return ", ".join(f"`{n}`" for n in names) if names else "the default spec (`web_tablet/default_spec.xml`)"
+
+
 def fmt(ms: tuple) -> str:
     mean, sd, n = ms
     return "–" if n == 0 else f"{mean:.2f} ± {sd:.2f}"
@@ -56,15 +61,13 @@ def write_csv(path: Path, results: list[R.JobResult]) -> None:
         w.writeheader()
         for r in results:
             for s in r.shots:
-                w.writerow({"teacher": r.job.teacher, "strategy": r.job.strategy, "seed": r.job.seed, **s})
+                w.writerow({"teacher": r.job.teacher, "strategy": r.job.strategy, "spec": r.job.spec_name,
+                            "seed": r.job.seed, **s})
 
 
 def strategies_in(results) -> list[str]:
-    seen: list[str] = []
-    for r in results:
-        if r.job.strategy not in seen:
-            seen.append(r.job.strategy)
-    return seen
+    """The learners of a run (strategies, or strategy@spec with several specs), in job order."""
+    return list(dict.fromkeys(r.job.learner for r in results))
 
 
 def plot_learning_curves(path: Path, results: list[R.JobResult]) -> None:
@@ -78,7 +81,7 @@ def plot_learning_curves(path: Path, results: list[R.JobResult]) -> None:
         for strategy in strategies_in(results):
             curves = []
             for r in results:
-                if r.job.strategy != strategy:
+                if r.job.learner != strategy:
                     continue
                 pts = [(a["demonstrations"], a["log_score"]) for a in r.attempts if a["level"] == level]
                 if pts:
@@ -110,7 +113,7 @@ def plot_learning_curves(path: Path, results: list[R.JobResult]) -> None:
 def plot_weights(path: Path, results: list[R.JobResult]) -> None:
     """The learned retrieval weights per feature (normalised to sum 1), mean and sd over seeds: Fig. 7."""
     summary = R.weights_summary(results)
-    strategies = [s for s in strategies_in(results) if s in summary and s not in ("knn", "random")]
+    strategies = [s for s in strategies_in(results) if s in summary and s.split("@")[0] not in ("knn", "random")]
     features = list(dict.fromkeys(f for s in strategies for f in summary[s]))
     fig, ax = plt.subplots(figsize=(max(5, 1.3 * len(features) + 2), 3.6))
     width = 0.8 / max(1, len(strategies))
@@ -146,7 +149,7 @@ def plot_scatter(path: Path, results: list[R.JobResult]) -> None:
         picked = np.array([p["retrieved"] for p in r.scatter], dtype=bool)
         ax.scatter(d[~picked], y[~picked], s=14, c="tab:blue", label="cases")
         ax.scatter(d[picked], y[picked], s=60, c="red", marker="x", label=f"retrieved (k={r.job.k_teach})")
-        ax.set_title(f"{PAPER_LABEL.get(r.job.strategy, r.job.strategy)}, seed {r.job.seed}\n"
+        ax.set_title(f"{PAPER_LABEL.get(r.job.learner, r.job.learner)}, seed {r.job.seed}\n"
                      f"query: {r.scatter[0]['query']}", fontsize=9)
         ax.set_xlabel("distance to query")
         ax.grid(alpha=0.3)
@@ -165,7 +168,8 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
     lines = [f"# Table I reproduction: {meta['teacher']} teacher, {meta['seeds']} seed(s)", ""]
     lines += [f"Command: `{shown_command(meta['command'])}`  ",
               f"Wall time: {meta['seconds']:.0f} s on {meta['machine']}  ",
-              f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}", "",
+              f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}  ",
+              f"Feature specs: {spec_text(meta)}", "",
               "For reference, the paper (33 participants, k = 4): Robot A 4.89 ± 0.86, Robot B 3.96 ± 1.46, "
               "Robot C 2.85 ± 0.84; demonstrations A 21.17, B 29.17, C 24.15.", ""]
     lines += ["## Levels", "", "Evaluation levels (taught in this order; Table I query states come from these):", ""]

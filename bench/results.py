@@ -28,9 +28,17 @@ class Job:
     round_cap: int = 8
     scatter: bool = False  # also compute the Fig. 8 retrieval scatter (costly: one shot per case)
     params: dict = field(default_factory=dict)  # parameters chosen on the tuning levels (bench.learners)
+    spec: str = ""  # the feature spec's XML ("": the default spec, web_tablet/default_spec.xml)
+    spec_name: str = ""  # its name in reports (the file's stem)
+    name: str = ""  # the learner's name in tables ("": the strategy; with several specs, strategy@spec)
+    cache: str = ""  # a disk cache folder for the teacher's rounds (bench.cache; "": none)
+
+    @property
+    def learner(self) -> str:
+        return self.name or self.strategy
 
     def label(self) -> str:
-        return f"{self.teacher}/{self.strategy}/seed {self.seed}"
+        return f"{self.teacher}/{self.learner}/seed {self.seed}"
 
 
 @dataclass
@@ -66,18 +74,24 @@ def mean_sd(values) -> tuple[float, float, int]:
     return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0, int(v.size)
 
 
-def table1(results: list[JobResult]) -> dict:
-    """{reuse: {k: {strategy: (mean, sd, n)}}} over every (seed, query state) evaluation, and the
-    same over per-seed means (the spread between teaching runs)."""
+def queries_of(result: JobResult, protocol: str | None = None) -> list[dict]:
+    """The job's evaluations, or those of one protocol (`bench generalise`: "unseen_variants",
+    "unseen_levels")."""
+    return [q for q in result.queries if protocol is None or q.get("protocol") == protocol]
+
+
+def table1(results: list[JobResult], protocol: str | None = None) -> dict:
+    """{reuse: {k: {learner: (mean, sd, n)}}} over every (seed, query state) evaluation (of one
+    protocol, if given), and the same over per-seed means (the spread between teaching runs)."""
     cells: dict = {}
     seed_means: dict = {}
     for r in results:
         per: dict = {}
-        for q in r.queries:
+        for q in queries_of(r, protocol):
             per.setdefault((q["reuse"], q["k"]), []).append(q["log_score"])
         for (reuse, k), vals in per.items():
-            cells.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.strategy, []).extend(vals)
-            seed_means.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.strategy, []).append(
+            cells.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.learner, []).extend(vals)
+            seed_means.setdefault(reuse, {}).setdefault(k, {}).setdefault(r.job.learner, []).append(
                 float(np.mean(vals)))
     return {"all": _summarise_cells(cells), "seed_means": _summarise_cells(seed_means)}
 
@@ -87,16 +101,16 @@ def _summarise_cells(d: dict) -> dict:
             for reuse, by_k in d.items()}
 
 
-def teacher_summary(results: list[JobResult]) -> dict:
+def teacher_summary(results: list[JobResult], protocol: str | None = None) -> dict:
     """The teacher's own mean log score over all its demonstrations, and the robot-minus-teacher
     difference per run at k = k_teach with the first reuse method (the paper's "robot vs teacher")."""
     demos = [x for r in results for x in r.teacher_log_scores]
     diffs: dict = {}
     for r in results:
-        at_k = [q["log_score"] for q in r.queries
+        at_k = [q["log_score"] for q in queries_of(r, protocol)
                 if q["k"] == r.job.k_teach and q["reuse"] == r.job.reuses[0]]
         if at_k and r.teacher_log_scores:
-            diffs.setdefault(r.job.strategy, []).append(float(np.mean(at_k) - np.mean(r.teacher_log_scores)))
+            diffs.setdefault(r.job.learner, []).append(float(np.mean(at_k) - np.mean(r.teacher_log_scores)))
     return {"teacher": mean_sd(demos), "robot_minus_teacher": {s: mean_sd(v) for s, v in diffs.items()}}
 
 
@@ -104,7 +118,7 @@ def demonstrations_summary(results: list[JobResult]) -> dict:
     """{strategy: {"total": (mean, sd, n), "per_level": {level: (mean, sd, n)}, "stops": {reason: count}}}."""
     out: dict = {}
     for r in results:
-        s = out.setdefault(r.job.strategy, {"total": [], "per_level": {}, "stops": {}})
+        s = out.setdefault(r.job.learner, {"total": [], "per_level": {}, "stops": {}})
         s["total"].append(r.total_demonstrations)
         for level, n in r.demonstrations.items():
             s["per_level"].setdefault(level, []).append(n)
@@ -124,7 +138,7 @@ def weights_summary(results: list[JobResult]) -> dict:
         if not r.weights or total <= 0:
             continue
         for f, w in r.weights.items():
-            out.setdefault(r.job.strategy, {}).setdefault(f, []).append(w / total)
+            out.setdefault(r.job.learner, {}).setdefault(f, []).append(w / total)
     return {s: {f: mean_sd(v) for f, v in by_f.items()} for s, by_f in out.items()}
 
 
@@ -134,7 +148,7 @@ def diagnostics_summary(results: list[JobResult]) -> dict:
     match in the library, and how often each shrinkage was chosen by the final weight fit."""
     out: dict = {}
     for r in results:
-        s = out.setdefault(r.job.strategy, {"same": [], "exact": [], "shrinkage": {}})
+        s = out.setdefault(r.job.learner, {"same": [], "exact": [], "shrinkage": {}})
         s["same"] += [d["same_as_knn"] for d in r.diagnostics]
         s["exact"] += [d["exact_match"] for d in r.diagnostics if d["k"] == r.job.ks[0]]
         if r.fit:
@@ -145,34 +159,38 @@ def diagnostics_summary(results: list[JobResult]) -> dict:
                 "shrinkage": v["shrinkage"]} for k, v in out.items()}
 
 
-def paired_differences(results: list[JobResult], baseline: str = "knn") -> dict:
-    """{reuse: {k: {strategy: (mean, sd, n, wins)}}}: per seed, the strategy's mean log score minus the
-    baseline's (both taught by the same teacher with the same seed, so the same first demonstrations),
-    then the mean and sd over seeds and the number of seeds where the strategy did better."""
+def paired_differences(results: list[JobResult], baseline: str = "knn", protocol: str | None = None) -> dict:
+    """{reuse: {k: {learner: (mean, sd, n, wins)}}}: per seed, the learner's mean log score minus the
+    baseline strategy's with the same spec (both taught by the same teacher with the same seed, so the
+    same first demonstrations), then the mean and sd over seeds and the number of seeds where the
+    learner did better."""
     per: dict = {}
     for r in results:
-        for q in r.queries:
-            per.setdefault((r.job.strategy, r.job.seed, q["reuse"], q["k"]), []).append(q["log_score"])
+        for q in queries_of(r, protocol):
+            key = (r.job.learner, r.job.strategy, r.job.spec_name, r.job.seed, q["reuse"], q["k"])
+            per.setdefault(key, []).append(q["log_score"])
     means = {key: float(np.mean(v)) for key, v in per.items()}
+    base = {(spec, seed, reuse, k): m for (_, strategy, spec, seed, reuse, k), m in means.items()
+            if strategy == baseline}
     out: dict = {}
-    for (strategy, seed, reuse, k), m in means.items():
-        base = means.get((baseline, seed, reuse, k))
-        if strategy == baseline or base is None:
+    for (learner, strategy, spec, seed, reuse, k), m in means.items():
+        b = base.get((spec, seed, reuse, k))
+        if strategy == baseline or b is None:
             continue
-        out.setdefault(reuse, {}).setdefault(k, {}).setdefault(strategy, []).append(m - base)
+        out.setdefault(reuse, {}).setdefault(k, {}).setdefault(learner, []).append(m - b)
     return {reuse: {k: {s: (*mean_sd(d), int(sum(x > 0 for x in d))) for s, d in by_s.items()}
                     for k, by_s in by_k.items()} for reuse, by_k in out.items()}
 
 
-def by_query_kind(results: list[JobResult], reuse: str, k: int) -> dict:
+def by_query_kind(results: list[JobResult], reuse: str, k: int, protocol: str | None = None) -> dict:
     """{strategy: {"start": (mean, sd, n), "later": (mean, sd, n)}} at one (reuse, k): the level starts,
     where the library holds the very same state, apart from the states a few shots in, where it may not."""
     out: dict = {}
     for r in results:
-        for q in r.queries:
+        for q in queries_of(r, protocol):
             if q["reuse"] == reuse and q["k"] == k:
                 kind = "start" if q["query"] == 0 else "later"
-                out.setdefault(r.job.strategy, {"start": [], "later": []})[kind].append(q["log_score"])
+                out.setdefault(r.job.learner, {"start": [], "later": []})[kind].append(q["log_score"])
     return {s: {kind: mean_sd(v) for kind, v in d.items()} for s, d in out.items()}
 
 

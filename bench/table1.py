@@ -12,6 +12,7 @@ from pathlib import Path
 
 from bench import results as R
 from bench.learners import STRATEGIES, TUNING_NOTE, tuned_parameters
+from bench.specs import learner_name, load_specs
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
 from bench.protocol import REACH_BUDGET_S, run_task, task_label
@@ -23,18 +24,31 @@ RAW_RESULTS = "results.pickle"  # every JobResult and the run's metadata, for fu
 
 
 def make_jobs(levels: list[str], teacher: str, seeds: int, strategies: list[str], queries: int,
-              cap: int, params: dict) -> list[R.Job]:
-    return [R.Job(teacher=teacher, strategy=s, seed=seed, levels=tuple(levels), queries_per_level=queries,
-                  round_cap=cap, scatter=(seed == 0 and s in SCATTER_STRATEGIES), params=params)
-            for seed in range(seeds) for s in strategies]
+              cap: int, params: dict, specs: list[tuple[str, str]] | None = None, job=R.Job, **fields) -> list:
+    """One job per (seed, spec, strategy); `params[spec name]` are the tuned parameters for that spec."""
+    specs = specs or [("", "")]
+    return [job(teacher=teacher, strategy=s, seed=seed, levels=tuple(levels), queries_per_level=queries,
+                round_cap=cap, scatter=(seed == 0 and s in SCATTER_STRATEGIES and n == 0),
+                params=params.get(name, {}), spec=xml, spec_name=name,
+                name=learner_name(s, name, len(specs) > 1), **fields)
+            for seed in range(seeds) for n, (name, xml) in enumerate(specs) for s in strategies]
+
+
+def tune(strategies: list[str], tuning_levels: list[str], teacher: str, specs) -> dict:
+    """{spec name: the parameters tuned for it on the tuning levels} (only the `ask` learner has any)."""
+    if "ask" not in strategies:
+        return {}
+    return {name: tuned_parameters(tuning_levels, teacher, spec_xml=xml) for name, xml in specs or [("", "")]}
 
 
 def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path | None = None,
         strategies: list[str] | None = None, queries: int = 4, cap: int = 8, workers: int | None = None,
         dask_address: str | None = None, tuning_levels: list[str] | None = None,
-        command: str = "", progress: bool = True, oracle: bool = True) -> dict:
+        command: str = "", progress: bool = True, oracle: bool = True,
+        specs: list[tuple[str, str]] | None = None) -> dict:
     """Run the experiment and write the report into `out` (if given); return the summary. `oracle`:
-    also play the oracle from every query state, as the upper limit."""
+    also play the oracle from every query state, as the upper limit. `specs`: (name, XML) of each
+    feature spec to run (`bench.specs.load_specs`; default: the default spec)."""
     from bench.report import write_report  # here, not at import: the CLI starts without matplotlib
 
     t0 = time.perf_counter()
@@ -42,8 +56,8 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
     check_readable(levels + tuning_levels)
     check_separate(levels, tuning_levels)
-    params = tuned_parameters(tuning_levels, teacher) if "ask" in strategies else {}
-    jobs = make_jobs(levels, teacher, seeds, strategies, queries, cap, params)
+    params = tune(strategies, tuning_levels, teacher, specs)
+    jobs = make_jobs(levels, teacher, seeds, strategies, queries, cap, params, specs)
     oracle_tasks = [(p, i, queries) for i, p in enumerate(levels)] if oracle else []
     bar = ProgressBar(len(jobs) + len(oracle_tasks), "table1") if progress else None
     finished = run_jobs(run_task, oracle_tasks + jobs, workers=workers, dask_address=dask_address,
@@ -54,10 +68,10 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     done = finished[len(oracle_tasks):]
     seconds = time.perf_counter() - t0
     meta = {"teacher": teacher, "seeds": seeds, "seed_list": list(range(seeds)), "command": command,
-            "seconds": seconds, "machine": _machine_text(), "levels": levels,
+            "seconds": seconds, "machine": machine_text(), "levels": levels,
             "level_names": list(dict.fromkeys(a for r in done for a in r.demonstrations)),
-            "tuning_levels": tuning_levels, "tuning_note": TUNING_NOTE.format(**params) if params else "",
-            "queries": queries, "reach": _reach_text(done), "oracle": R.mean_sd(q["log_score"] for q in oracle_scores)}
+            "tuning_levels": tuning_levels, "tuning_note": tuning_note(params), "specs": spec_names(specs),
+            "queries": queries, "reach": reach_text(done), "oracle": R.mean_sd(q["log_score"] for q in oracle_scores)}
     summary = summarise(done, meta)
     if out is not None:
         out = Path(out)
@@ -66,6 +80,14 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
             pickle.dump({"results": done, "meta": meta}, f)
         summary["files"] = {k: str(v) for k, v in write_report(out, done, meta).items()}
     return summary
+
+
+def tuning_note(params: dict) -> str:
+    return " ".join((f"With spec {name}: " if name else "") + TUNING_NOTE.format(**p) for name, p in params.items())
+
+
+def spec_names(specs) -> list[str]:
+    return [name for name, _ in specs] if specs else []
 
 
 def summarise(done: list[R.JobResult], meta: dict) -> dict:
@@ -88,13 +110,13 @@ def jsonable(obj):
     return obj
 
 
-def _machine_text() -> str:
+def machine_text() -> str:
     m = machine()
     return (f"{m['cpus']} CPUs ({m['processor']}), {m['memory_gb']} GB, {m['platform']}, Python {m['python']}; "
             f"load average {m['load_1min']} at the end")
 
 
-def _reach_text(done: list[R.JobResult]) -> str:
+def reach_text(done: list[R.JobResult]) -> str:
     gaps = [r.reach_gap_mm for r in done if r.reach_gap_mm == r.reach_gap_mm]
     planned, skipped = sum(r.reach_planned for r in done), sum(r.reach_skipped for r in done)
     if not planned:
@@ -121,7 +143,14 @@ def add_parser(bsub) -> None:
     p.add_argument("--dask", metavar="ADDRESS", help="run the jobs on this Dask scheduler instead")
     p.add_argument("--tuning-levels", nargs="*", metavar="PATH",
                    help="levels used only to tune parameters (default: bench/levels/tuning-*)")
+    add_spec_argument(p)
     p.set_defaults(func=_cli)
+
+
+def add_spec_argument(p) -> None:
+    p.add_argument("--spec", nargs="+", metavar="FILE",
+                   help="feature specs to run side by side (default: the default spec); "
+                        "e.g. bench/specs/participant-*.xml")
 
 
 def _cli(args) -> int:
@@ -130,9 +159,11 @@ def _cli(args) -> int:
         tuning = level_files(args.tuning_levels) if args.tuning_levels else None
         if args.seeds < 1 or args.queries < 1 or args.cap < 1:
             raise ValueError("--seeds, --queries and --cap must be at least 1")
+        check_readable(levels)
+        specs = load_specs(args.spec, levels[0]) if args.spec else None
         summary = run(levels, args.teacher, args.seeds, args.out, args.strategies, args.queries, args.cap,
                       args.workers, args.dask, tuning, command="teachpad " + shlex.join(sys.argv[1:]),
-                      progress=not args.json)
+                      progress=not args.json, specs=specs)
     except ValueError as e:
         print(f"teachpad bench table1: {e}", file=sys.stderr)
         return 2

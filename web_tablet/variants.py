@@ -321,6 +321,17 @@ class Layout:
                                grounded=min(on_ground) <= catalog.GROUND_Y + SUPPORT_GAP))
         return units, fixed
 
+    def refusal(self) -> str | None:
+        """Why the level can give no variant at all, or None."""
+        if self.unrest:
+            return self.unrest
+        if not self.units:
+            return nothing_moves(self)
+        if self.unreachable():
+            return (f"no shot from the start hurts {self.unreachable()[0]} even in the level itself, so no "
+                    "variant of it can have every pig reachable")
+        return None
+
     def unreachable(self) -> list[str]:
         """The pigs no shot from the start hurts in the level itself (searched once)."""
         if self._unreachable is None:
@@ -537,13 +548,9 @@ def describe(layout: Layout, plan: Plan, opts: Options) -> list[str]:
 
 def make_variant(layout: Layout, index: int, seed: int = 0, opts: Options = Options()) -> Variant:
     """Variant `index` of the layout's level, drawn with the generator seeded by (seed, index, level)."""
-    if layout.unrest:
-        raise VariantError(layout.unrest)
-    if not layout.units:
-        raise VariantError(nothing_moves(layout))
-    if layout.unreachable():
-        raise VariantError(f"no shot from the start hurts {layout.unreachable()[0]} even in the level itself, "
-                           "so no variant of it can have every pig reachable")
+    refusal = layout.refusal()
+    if refusal:
+        raise VariantError(refusal)
     rng = np.random.default_rng([seed, index, layout.digest])
     failures: Counter = Counter()
     examples: dict = {}

@@ -1,0 +1,60 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Participant #2 of the paper's pilot study (Fig. 6): the features this participant listed.
+     Problem (from the state packet): pigs left, pig locations, wooden beam and plank locations, stone
+     beam and plank locations, number of structures.
+     Solution (from the touch packet): the bird's launch angle and intensity (power), as every
+     participant listed.
+     "Whether the demonstration led to a successful completion" is not known in the state before the shot,
+     so it is not a problem feature: it is the outcome's <success>, read from the shot-result packet, and
+     the reuse method plays the retrieved case with the best outcome (log score, then success). -->
+<taskSpec name="participant-2">
+  <problem packet="state">
+    <feature name="pigsLeft" type="int" weight="learn">
+      <extract>/state/@pigsLeft</extract>
+      <metric name="range" min="0" max="10"/>
+    </feature>
+    <!-- pig centres in world units; two pigs 3 units apart or more count as unrelated -->
+    <feature name="pigs" type="pointset" weight="learn">
+      <extract>/state/pigs/pig</extract>
+      <coord>@x</coord>
+      <coord>@y</coord>
+      <metric name="pointset" scale="3"/>
+    </feature>
+    <!-- the wooden beams and planks: the rectangular wood blocks (Rect*), centres in world units -->
+    <feature name="woodBeams" type="pointset" weight="learn">
+      <extract>/state/blocks/block[@material='wood'][starts-with(@type, 'Rect')]</extract>
+      <coord>@x</coord>
+      <coord>@y</coord>
+      <metric name="pointset" scale="3"/>
+    </feature>
+    <!-- the stone beams and planks: the rectangular stone blocks (Rect*), centres in world units -->
+    <feature name="stoneBeams" type="pointset" weight="learn">
+      <extract>/state/blocks/block[@material='stone'][starts-with(@type, 'Rect')]</extract>
+      <coord>@x</coord>
+      <coord>@y</coord>
+      <metric name="pointset" scale="3"/>
+    </feature>
+    <!-- groups of touching blocks, TNT and pigs (docs/protocol.md, <structures>) -->
+    <feature name="structures" type="int" weight="learn">
+      <extract>/state/structures/@count</extract>
+      <metric name="range" min="0" max="10"/>
+    </feature>
+  </problem>
+  <solution packet="touch">
+    <feature name="angle" type="float" weight="1">
+      <extract>/touch/launch/@angle</extract>
+      <metric name="circular" period="360"/>
+    </feature>
+    <feature name="power" type="float" weight="1">
+      <extract>/touch/launch/@power</extract>
+      <metric name="range" min="0" max="1"/>
+    </feature>
+  </solution>
+  <outcome packet="shotResult">
+    <score>/shotResult/@scoreGained</score>
+    <killed>/shotResult/@pigsKilled</killed>
+    <success>/shotResult/@won = 'true'</success>
+  </outcome>
+  <retrieval strategy="adaptive" k="1" target="solution-distance"/>
+  <reuse method="best-outcome"/>
+</taskSpec>
