@@ -1,12 +1,15 @@
-"""Retrieval strategies: kNN agrees with a case-by-case computation, random is uniform, ties are
+"""Retrieval strategies: kNN returns the nearest cases, each id with its own distance (against a
+reference worked out from the metric definitions), random is uniform, ties are
 broken at random with a seeded generator, the store is live."""
 from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
 
 from learner.library import CaseLibrary
-from learner.metrics import get_metric, PointSets
 from learner.retrieval import (AdaptiveRetriever, EmptyLibraryError, KNNRetriever, RandomRetriever,
                                make_retriever, top_k)
 from learner.spec import parse_spec
@@ -28,33 +31,66 @@ def random_cases(n, rng):
              float(rng.uniform(-80, 80))) for _ in range(n)]
 
 
-def one_by_one_distance(q, case):
-    """The same distance, one case at a time, with the metric functions on single values."""
-    (qs, qp), (cs, cp) = q, case
-    d_score = min(abs(qs - cs) / 100.0, 1.0)
+def chamfer(p, q, scale):
+    """The point-set metric worked out from its definition (symmetric chamfer: each point's distance to
+    the nearest point of the other set, capped at `scale`, averaged per set, the two averages averaged,
+    over `scale`; empty against empty 0, empty against any other 1), point by point in plain Python."""
+    if not p and not q:
+        return 0.0
+    if not p or not q:
+        return 1.0
 
-    def ps(points):
-        arr = np.full((1, max(len(points), 1), 2), np.nan)
-        arr[0, :len(points)] = np.reshape(points, (-1, 2))
-        return PointSets.from_points(arr, np.array([len(points)]))
-
-    d_pigs = get_metric("pointset")(ps(qp), ps(cp), scale=3.0)[0]
-    return d_score + d_pigs
+    def side(a, b):
+        return sum(min(min(math.dist(x, y) for y in b), scale) for x in a) / len(a)
+    return 0.5 * (side(p, q) + side(q, p)) / scale
 
 
-def test_knn_agrees_with_one_by_one_distances():
+def packet_problem(state_xml):
+    """(score, pig points) read back from a stored state packet with ElementTree."""
+    root = ET.fromstring(state_xml)
+    return int(root.get("score")), [(float(e.get("x")), float(e.get("y"))) for e in root.iter("pig")]
+
+
+def reference_distance(query, case):
+    """SMALL_SPEC's equal-weight distance: the score's range metric over [0, 100] plus the chamfer."""
+    (qs, qp), (cs, cp) = query, case
+    return min(abs(qs - cs) / 100.0, 1.0) + chamfer(qp, cp, 3.0)
+
+
+def test_knn_ids_are_the_nearest_cases_with_their_own_distances():
+    """Each id comes with its own distance (recomputed from the packet stored under that id), nearest
+    first, and no case left out is nearer than one retrieved."""
     rng = np.random.default_rng(1)
-    cases = random_cases(200, rng)
-    lib = library(cases)
+    lib = library(random_cases(200, rng))
+    stored = {c.id: packet_problem(c.problem_xml) for c in lib.cases()}
     knn = KNNRetriever(SPEC, k=5, seed=0).fit(lib.store())
     for _ in range(20):
         qs, qp, _ = random_cases(1, rng)[0]
         got = knn.query({"score": qs, "pigs": qp}, 5)
-        expected = sorted(one_by_one_distance((qs, qp), (s, p)) for s, p, _ in cases)[:5]
-        np.testing.assert_allclose(got.distances, expected, rtol=1e-5, atol=1e-6)
+        ref = {cid: reference_distance((qs, qp), case) for cid, case in stored.items()}
+        kth = sorted(ref.values())[4]
         assert len(set(got.case_ids)) == 5
+        for cid, d in zip(got.case_ids, got.distances):
+            assert d == pytest.approx(ref[cid], abs=1e-5), cid
+        assert list(got.distances) == sorted(got.distances)
+        assert max(ref[cid] for cid in got.case_ids) <= kth + 1e-5
+        assert {cid for cid, d in ref.items() if d < kth - 1e-5} <= set(got.case_ids)
         assert got.weights == {"score": 1.0, "pigs": 1.0}
         assert 0.0 <= got.confidence <= 1.0 and got.strategy == "knn"
+
+
+def test_a_stored_problem_retrieves_its_own_case_first():
+    """The first id is the one the workstation and the bench record as the case reused: asked a stored
+    problem, every strategy but random puts that very case first, at distance 0."""
+    rng = np.random.default_rng(8)
+    lib = library([(int(score), [tuple(rng.uniform(0, 9, 2))], 0.0) for score in rng.permutation(100)[:40]])
+    for strategy in ("knn", "adaptive"):
+        r = make_retriever(SPEC, strategy, k=3, seed=0).fit(lib.store())
+        for case in lib.cases():
+            score, pigs = packet_problem(case.problem_xml)
+            got = r.query({"score": score, "pigs": pigs})
+            assert got.case_ids[0] == case.id, strategy
+            assert got.distances[0] == pytest.approx(0.0, abs=1e-6) and got.distances[1] > 0
 
 
 def test_random_retrieval_is_uniform():
@@ -92,12 +128,35 @@ def test_ties_are_broken_at_random_reproducibly():
 
 
 def test_top_k_orders_and_breaks_ties():
+    """The smallest scores in order; the ties at the k-th score fill the rest, each tied index picked
+    in some draws (at random) and the same ones again from the same seed."""
     rng = np.random.default_rng(0)
-    s = rng.integers(0, 5, 1000).astype(float)
-    got = top_k(s, 50, rng)
-    assert np.all(np.diff(s[got]) >= 0) and len(set(got.tolist())) == 50
-    assert s[got].max() <= np.sort(s)[49]
+    distinct = rng.permutation(1000).astype(float)
+    assert top_k(distinct, 50, rng).tolist() == np.argsort(distinct)[:50].tolist()
+    s = np.array([5.0, 1.0, 3.0, 3.0, 0.5, 3.0, 9.0, 2.0, 3.0, 3.0, 7.0])
+    tied = {2, 3, 5, 8, 9}                       # score 3, the 4th and 5th smallest
+    draws = [top_k(s, 5, np.random.default_rng(seed)).tolist() for seed in range(200)]
+    for got in draws:
+        assert got[:3] == [4, 1, 7] and set(got[3:]) <= tied and len(set(got)) == 5
+    assert {i for got in draws for i in got[3:]} == tied
+    assert top_k(s, 5, np.random.default_rng(7)).tolist() == draws[7]
     assert len(top_k(s[:3], 10, rng)) == 3
+
+
+def test_query_fills_k_from_the_tied_cases_after_the_nearer_ones():
+    """Through a query: five cases nearer than a group of six equal ones come first, in order; the
+    remaining two places go to tied cases, every one of them chosen for some seed."""
+    nearer = [(s, [(1, 1)], 0.0) for s in range(5)]
+    lib = library(nearer + [(20, [(1, 1)], float(a)) for a in range(6)])
+    ids = [c.id for c in lib.cases()]
+    picked = set()
+    for seed in range(60):
+        got = KNNRetriever(SPEC, k=7, seed=seed).fit(lib.store()).query({"score": 0, "pigs": [(1, 1)]})
+        assert list(got.case_ids[:5]) == ids[:5]
+        assert set(got.case_ids[5:]) <= set(ids[5:]) and len(set(got.case_ids)) == 7
+        assert got.distances[5:] == pytest.approx((0.2, 0.2))
+        picked |= set(got.case_ids[5:])
+    assert picked == set(ids[5:])
 
 
 def test_k_larger_than_the_library_and_empty_library():
