@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -54,25 +55,55 @@ def test_snapshot_of_another_level_is_refused():
     assert b.phase == "aiming" and b.things("pig")
 
 
+# The scoring rules of the AIBIRDS builds (SB-ANU / SB-PhyQ), as the Science Birds notes give them and
+# written out here, not read from the code: 5000 per pig killed, 500 per block destroyed, 10 x
+# round(damage) for a bird's hit that damages without destroying (when above 10), and 10000 per unused
+# bird when the level is won.
+
+
+def hit_points(things):
+    return {t.id: t.hp for t in things}
+
+
+@pytest.mark.parametrize("birds", [1, 2, 3])
+def test_exact_score_of_the_high_arc_onto_the_pig(birds):
+    """01-direct with `birds` red birds: the high arc at full pull drops onto the small pig and stops
+    short of the two wooden blocks, which keep every hit point (no block destroyed, no damage
+    points). So: 5000 for the pig, and 10000 for each of the birds - 1 never fired."""
+    g = Game(replace(bundled("01-direct"), birds=["BirdRed"] * birds))
+    pig = g.things("pig")[0].body.position
+    blocks = hit_points(g.things("block"))
+    (_, _), (angle, power) = ballistics.solutions_through(g, (pig.x, pig.y))   # the high arc
+    out = g.launch(angle, power)
+    assert out.won and not g.things("pig") and hit_points(g.things("block")) == blocks
+    assert out.score_gained == g.score == 5000 + 10000 * (birds - 1)
+
+
 def test_ballistic_shot_at_the_pig_kills_it_and_wins():
+    """The low arc kills the pig, then hits the blocks: 5000 + 10000 for the unused bird, and the rest
+    are damage points (the blocks are hit without breaking: 10 x a whole number each, above 10)."""
     g = Game(bundled("01-direct"))
     pig = g.things("pig")[0].body.position
     (angle, power), *_ = ballistics.solutions_through(g, (pig.x, pig.y))
     out = g.launch(angle, power)
     assert out.pigs_killed == 1 and out.won and not out.lost and g.phase == "won"
-    # 5000 for the pig, 10000 for the unused second bird, and whatever damage points the hit made
-    assert out.score_gained >= catalog.PIG_POINTS + catalog.UNUSED_BIRD_POINTS
+    assert out.blocks_destroyed == 0 and len(g.things("block")) == 2
+    damage_points = out.score_gained - 5000 - 10000
+    assert damage_points > 10 and damage_points % 10 == 0
     assert out.score_gained == g.score and out.birds_left == 1
 
 
-def test_scoring_blocks_and_damage_points():
+def test_a_destroyed_block_scores_500_and_no_bonus():
+    """A direct hit destroys a tiny ice block (13 HP) and leaves the pig on its ledge unhurt: 500 for
+    the block, no bonus (the level goes on)."""
     g = Game(parse_level(level_xml('<Block type="SquareTiny" material="ice" x="-2" y="-3.395"/>'
                                    '<Platform x="7" y="3" scaleX="2"/><Pig type="BasicSmall" x="7" y="3.555"/>'), "s.xml"))
     block = g.things("block")[0].body.position
+    pig = hit_points(g.things("pig"))
     (angle, power), *_ = ballistics.solutions_through(g, (block.x, block.y))
     out = g.launch(angle, power)
-    assert out.blocks_destroyed == 1 and out.pigs_killed == 0
-    assert out.score_gained >= catalog.BLOCK_POINTS and not out.won and not out.lost
+    assert not g.things("block") and hit_points(g.things("pig")) == pig
+    assert out.score_gained == 500 and not out.won and not out.lost
     assert g.phase == "aiming" and g.birds_left == 1
 
 
