@@ -92,6 +92,20 @@ def test_utf16_le_and_be_without_declared_truth():
         assert len(level.birds) == 2
 
 
+@pytest.mark.parametrize("bom, codec", [(b"\xfe\xff", "utf-16-be"), (b"\xff\xfe", "utf-16-le")])
+def test_utf16_with_a_byte_order_mark_reads_as_the_mark_says(bom, codec):
+    """A bundled level re-encoded as real UTF-16 with its BOM (as the LinkOfHyrule generator writes
+    big-endian files) gives the same level as the original."""
+    path = next(p for p in bundled_level_paths() if p.stem == "04-mixed")
+    text = path.read_text(encoding="utf-8").replace('encoding="utf-8"', 'encoding="utf-16"')
+    data = bom + text.encode(codec)
+    assert data.decode("utf-16") == text  # the BOM alone says which byte order
+    level, original = parse_level(data, "u16.xml"), load_level(path)
+    assert level.birds == original.birds and level.objects() == original.objects()
+    assert (level.width, level.camera, level.slingshot) == (original.width, original.camera, original.slingshot)
+    assert not any("encoding" in r for r in level.repairs)
+
+
 def test_unknown_elements_warn_and_are_ignored():
     data = GOOD.replace(b"<GameObjects>", b"<Novelty forceMagnitude='3'/><GameObjects><Gadget/>")
     level = parse_level(data, "x.xml")
