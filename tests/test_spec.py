@@ -111,6 +111,26 @@ def test_metric_parameters_that_cannot_work():
     assert "scale must be > 0" in errors_of(text)[0]
 
 
+MULTI_LINE_METRIC = SMALL_SPEC.replace('      <metric name="range" min="0" max="100"/>\n',
+                                       '      <metric name="range"\n'
+                                       '              min="0"\n'
+                                       '              max="lots"/>\n')
+
+
+def test_an_attribute_on_a_later_line_of_its_tag_is_reported_there():
+    """The metric tag spans lines 5-7; `max` starts line 7 at column 15 (after 14 spaces)."""
+    assert MULTI_LINE_METRIC.splitlines()[6] == '              max="lots"/>'
+    (err,) = errors_of(MULTI_LINE_METRIC)
+    assert err.startswith("s.xml:7:15: ") and "max='lots' is not a finite number" in err
+    text = MULTI_LINE_METRIC.replace('max="lots"', 'max="100"').replace('min="0"', 'mni="0"')
+    errs = errors_of(text)
+    assert errs[0].startswith("s.xml:6:15: ") and "no parameter 'mni'" in errs[0]
+    # an XSD error on the second line of a tag: `type` at line 4, column 14
+    text = SMALL_SPEC.replace('<feature name="score" type="int">', '<feature name="score"\n             type="integer">')
+    (err,) = errors_of(text)
+    assert err.startswith("s.xml:4:14: ") and "'integer'" in err
+
+
 def test_xpath_that_does_not_compile_points_at_extract():
     text = SMALL_SPEC.replace("number(/state/@score)", "number(/state/@score")
     (err,) = errors_of(text)
