@@ -135,14 +135,14 @@ def test_spec_applied_live_and_bad_spec_refused(station):
         active = s.learner.spec
         good = s.spec_text
 
-        bad = good.replace("<problem", "<problem>\n  <oops", 1)
+        bad = good.replace('<metric name="equality"/>', '<metric name="cosine"/>', 1)
+        at = bad.index('name="cosine"')  # the error's place, counted in the text itself
+        line, col = bad.count("\n", 0, at) + 1, at - bad.rfind("\n", 0, at)
         client.set_value("Feature spec", bad)
         wait_until(client, lambda: ws.panel.spec_text.value == bad, "the edited spec on the server")
         client.click("Apply")
         shown = wait_until(client, lambda: client.any_markdown("The spec has errors"), "the spec errors")
-        assert "spec:" in shown and any(ch.isdigit() for ch in shown.split("spec:", 1)[1][:6])
-        line_col = shown.split("spec:", 1)[1].split(":")[:2]
-        assert all(part.strip().isdigit() for part in line_col), shown
+        assert f"spec:{line}:{col}: " in shown and "unknown metric" in shown, shown
         assert s.learner.spec is active and s.spec_text == good
 
         fewer = _without_feature(good, "birdsLeft")
