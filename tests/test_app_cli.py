@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -44,6 +45,44 @@ def test_serve_prints_a_loopback_url_and_stops_on_ctrl_c(tmp_path):
         with ViserTestClient(int(url.rsplit(":", 1)[1])) as client:
             client.gui_uuid("Darwin, your turn")
             assert client.wait_for(lambda: client.node("/tablet/screen"), what="the tablet")
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+LOOPBACK = {"0100007F", "00000000000000000000000001000000"}  # 127.0.0.1 and ::1 as /proc/net writes them
+
+
+def bound_addresses(kind: str, port: int) -> set[str]:
+    """The local addresses of this machine's sockets on `port` (kind tcp: listening, udp: any), read
+    from the kernel's socket tables, whatever the server says about itself."""
+    found = set()
+    for table in (f"/proc/net/{kind}", f"/proc/net/{kind}6"):
+        with open(table) as f:
+            for row in f.read().splitlines()[1:]:
+                cells = row.split()
+                address, hex_port = cells[1].split(":")
+                if int(hex_port, 16) == port and (kind == "udp" or cells[3] == "0A"):
+                    found.add(address)
+    return found
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_serve_listens_on_loopback_only_unless_asked(tmp_path):
+    """`teachpad serve` with no --host: the web server and the UDP link are bound to 127.0.0.1 alone."""
+    udp = free_udp_port()
+    proc = _start(tmp_path, "--udp", str(udp))
+    try:
+        port = int(_url(proc).rsplit(":", 1)[1])
+        assert bound_addresses("tcp", port) and bound_addresses("tcp", port) <= LOOPBACK
+        assert bound_addresses("udp", udp) and bound_addresses("udp", udp) <= LOOPBACK
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:

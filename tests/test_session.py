@@ -4,7 +4,6 @@ from __future__ import annotations
 import pytest
 
 from app.motion import MotionPlayer
-from app.serve_cli import DEFAULT_HOST
 from app.server import default_spec_path
 from app.session import Session, Settings, pulled_bird_px
 from learner.core import Learner
@@ -132,10 +131,6 @@ def test_unknown_mode_is_refused(make_session):
     with pytest.raises(ValueError, match="mode must be one of"):
         s.set_mode("chess")
     assert s.mode == "teach"
-
-
-def test_servers_listen_on_loopback_unless_asked():
-    assert DEFAULT_HOST == "127.0.0.1"
 
 
 def test_a_bad_level_file_keeps_the_current_level(make_session, tmp_path):
