@@ -88,11 +88,19 @@ def test_darwin_asks_for_help_when_unsure(make_session):
     assert [p["event"] for t, p in seen if t == "/robot/behavior"][-1] == "ask_help"
 
 
-def test_he_asks_for_help_with_an_empty_library(make_session):
-    s = make_session()
+@pytest.mark.parametrize("ask_for_help", [True, False])
+def test_he_asks_for_help_with_an_empty_library(make_session, ask_for_help):
+    """With nothing to retrieve he cannot play, whether or not he asks when merely unsure."""
+    s = make_session(ask_for_help=ask_for_help)
+    seen = []
+    s.subscribe(lambda topic, payload: seen.append((topic, payload)))
     s.start_darwin_turn()
     run_until(s, lambda: s.phase == "teacher")
-    assert s.tablet.game.attempt == 0 and s.history.conversation
+    s.events.flush()
+    assert s.tablet.game.attempt == 0
+    (help_event,) = [p for t, p in seen if t == "/session/event" and p["event"] == "help"]
+    assert "no cases" in help_event["details"]["why"]
+    assert [p["event"] for t, p in seen if t == "/robot/behavior"] == ["ask_help"]
 
 
 def test_together_mode_alternates(make_session):
@@ -113,9 +121,12 @@ def test_darwin_plays_alone(make_session):
     run_until(s, lambda: s.phase == "teacher" and cases(s) == 1, 30)
     s.set_mode("darwin")
     run_until(s, lambda: s.learner.library.count("trial") >= 2, 120)
-    assert s.learner.library.count("demonstration") == 1
-    assert all(t.provenance.source == "robot" and t.outcome is not None
-               for t in s.learner.library.cases("trial")[:1])
+    (case,) = s.learner.library.cases("demonstration")
+    trials = s.learner.library.cases("trial")
+    assert len(trials) >= 2
+    for trial in trials:
+        assert trial.provenance.source == "robot" and trial.outcome is not None, trial.id
+        assert trial.reused == case.id and 'source="robot"' in trial.solution_xml, trial.id
 
 
 def test_pulled_bird_follows_the_finger_up_to_a_full_pull(make_session):
