@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from robot.ik import REACH_TOL_M, choose_arm, gaze_error_deg, look_at, solve_arm
-from robot.model import ARM_JOINTS, DarwinModel
+from robot.model import ARM_JOINTS, SITTING_POSE, DarwinModel
+from robot.scene import default_scene
 
 
 @pytest.fixture(scope="module")
@@ -77,9 +78,25 @@ def test_look_at_points_the_camera_within_two_degrees(model):
     assert checked > 100
 
 
-def test_look_at_the_ready_hand_matches_the_sitting_pose_head(model):
-    pan, tilt = look_at(model.fk("right", [0.36, -0.40, -0.55]), model)
-    assert pan == pytest.approx(-0.72, abs=0.01) and tilt == pytest.approx(-0.03, abs=0.01)
+def test_the_sitting_pose_head_looks_at_the_tablet_screen(model):
+    """The sitting pose's camera axis (forward kinematics of its head angles) meets the screen inside it,
+    and `look_at` that point gives the sitting pose's head angles back (the exact gaze inverse)."""
+    scene = default_scene()
+    R, p = model.frame_pose("camera", SITTING_POSE)
+    axis, centre, normal = R[:, 0], scene.uv_to_torso(0.5, 0.5), scene.normal_in_torso()
+    hit = p + axis * ((centre - p) @ normal) / (axis @ normal)
+    u, v, height = scene.tablet.world_to_uv(scene.torso_to_world(hit))
+    assert 0 < u < 1 and 0 < v < 1 and abs(height) < 1e-9
+    pan, tilt = look_at(hit, model)
+    assert (pan, tilt) == pytest.approx((SITTING_POSE["head_pan"], SITTING_POSE["head_tilt"]), abs=1e-6)
+
+
+def test_ik_finds_the_sitting_pose_hands_again(model):
+    for arm in ARM_JOINTS:
+        q = np.array([SITTING_POSE[n] for n in ARM_JOINTS[arm]])
+        r = solve_arm(model.fk(arm, q), arm, model=model)
+        assert r.reached and np.linalg.norm(model.fk(arm, r.q) - model.fk(arm, q)) <= REACH_TOL_M
+        assert np.allclose(r.q, q, atol=1e-3), arm
 
 
 def test_look_at_clips_to_the_head_limits(model):
