@@ -6,6 +6,7 @@ import pytest
 
 from robot.behaviour import (BEHAVIOURS_PATH, EMOTIONS, EVENTS, BehaviourError, Behaviours, event_for_shot,
                              load_behaviours)
+from robot.gesture import SPEED_FRACTION
 from robot.ik import gaze_error_deg
 from robot.model import HEAD_JOINTS, SITTING_POSE, DarwinModel
 
@@ -44,7 +45,7 @@ def test_gestures_respect_the_servo_speed_and_return_to_sitting(repertoire, mode
         names = list(SITTING_POSE)
         q = np.array([[j[n] for n in names] for j in map(motion.sample, ts)])
         v = np.abs(np.diff(q, axis=0)) / dt
-        assert np.all(v <= np.array([model.velocity[n] for n in names]) + 1e-9), (emotion, name)
+        assert np.all(v <= SPEED_FRACTION * np.array([model.velocity[n] for n in names]) + 1e-6), (emotion, name)
         end = motion.sample(motion.duration)
         assert {n: end[n] for n in names if n not in HEAD_JOINTS} == pytest.approx(
             {n: SITTING_POSE[n] for n in names if n not in HEAD_JOINTS})

@@ -1,12 +1,16 @@
 """Touch trajectories on the tablet: phases, contact timing, limits, velocity, gaze, cancelling."""
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from robot.gesture import HOVER_HEIGHT_M, TouchTrajectory, hermite5, min_jerk, plan_touch
+from robot.gesture import HOVER_HEIGHT_M, SPEED_FRACTION, TouchTrajectory, hermite5, min_jerk, plan_touch
 from robot.ik import gaze_error_deg
 from robot.model import ARM_JOINTS, HEAD_JOINTS, SITTING_POSE, DarwinModel
 from robot.scene import default_scene
 
+README = Path(__file__).resolve().parent.parent / "README.md"
 BIRD = (150 / 1024, 625 / 768)
 PULL = (60 / 1024, 660 / 768)
 
@@ -73,13 +77,19 @@ def test_limits_never_exceeded(touch, model):
         assert model.limit_violations(j) == []
 
 
-def test_velocity_limits_respected(touch, model):
+def test_the_readme_promises_the_planned_servo_speed():
+    promise = re.search(r"every joint under (\d+) ?% of its servo speed", README.read_text())
+    assert promise and int(promise.group(1)) == round(SPEED_FRACTION * 100)
+
+
+def test_every_joint_stays_under_the_promised_share_of_its_servo_speed(touch, model):
+    """README: a touch moves every joint under SPEED_FRACTION (60 %) of its MX-28 velocity limit."""
     ts, samples = _dense(touch, 0.001)
     names = ARM_JOINTS[touch.arm] + HEAD_JOINTS
     q = np.array([[j[n] for n in names] for j in samples])
     v = np.abs(np.diff(q, axis=0)) / np.diff(ts)[:, None]
     vmax = np.array([model.velocity[n] for n in names])
-    assert np.all(v <= vmax + 1e-9)
+    assert np.all(v <= SPEED_FRACTION * vmax + 1e-9)
     assert v.max() > 0.3  # it does move
 
 
@@ -168,5 +178,5 @@ def test_random_pulls_in_the_slingshot_area_stay_within_limits(scene, model):
         ts, samples = _dense(traj, 0.005)
         assert all(model.limit_violations(j) == [] for j in samples)
         q = np.array([[j[n] for n in names] for j in samples])
-        assert np.all(np.abs(np.diff(q, axis=0)) / 0.005 <= vmax + 1e-9)
+        assert np.all(np.abs(np.diff(q, axis=0)) / 0.005 <= SPEED_FRACTION * vmax + 1e-9)
         assert min(_uvh(scene, model, traj, j)[2] for j in samples[::4]) > -1e-3  # never through the glass
