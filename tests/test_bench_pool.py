@@ -33,7 +33,7 @@ def test_process_pool_matches_serial(serial, capsys):
 
 
 def test_dask_cluster_matches_serial(serial):
-    distributed = pytest.importorskip("distributed", reason="the optional dask extra is not installed")
+    import distributed  # a required test dependency (the [test] extra): missing, this test fails
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
         assert fingerprint(run_jobs(run_job, JOBS, dask_address=cluster.scheduler_address)) == serial

@@ -1,5 +1,6 @@
 """The workstation in a real browser: Debian's chromium driven by Playwright, software WebGL. Screenshots
-go to logs/screenshots/ to be looked at; frame rates are not asserted (software rendering)."""
+go to logs/screenshots/ to be looked at; frame rates are not asserted (software rendering). Playwright is
+required (a missing one fails); only Debian's chromium, which pip cannot install, may be absent (skip)."""
 from __future__ import annotations
 
 import math
@@ -10,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import viser
+from playwright import sync_api  # a required test dependency (the [test] extra); only chromium may be absent
 
 from app import tablet_space
 from app.server import Workstation
@@ -19,7 +21,6 @@ CHROMIUM = Path("/usr/bin/chromium")
 SHOTS = Path(__file__).resolve().parent.parent / "logs" / "screenshots"
 VIEWPORT = {"width": 1100, "height": 700}
 
-sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
 pytestmark = [
     pytest.mark.browser,
     pytest.mark.slow,  # software WebGL on two cores: a page takes seconds to draw
