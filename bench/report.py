@@ -20,6 +20,7 @@ SHOT_COLUMNS = ("teacher", "strategy", "seed", "phase", "level", "round", "shot"
                 "source", "kind", "angle", "power", "score_gained", "level_score", "won", "log_score",
                 "demonstrations_so_far", "confidence", "asked", "reach_gap_mm")
 PAPER_LABEL = {"adaptive": "A (adaptive)", "knn": "B (kNN)", "random": "C (random)"}  # the paper's robots
+PAPER_DEMONSTRATIONS = {"adaptive": 21.17, "knn": 29.17, "random": 24.15}  # its means, k = 4 (33 participants)
 
 
 def shown(path: str) -> str:
@@ -167,7 +168,8 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
               f"Wall time: {meta['seconds']:.0f} s on {meta['machine']}  ",
               f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}", "",
               "For reference, the paper (33 participants, k = 4): Robot A 4.89 ± 0.86, Robot B 3.96 ± 1.46, "
-              "Robot C 2.85 ± 0.84; demonstrations A 21.17, B 29.17, C 24.15.", ""]
+              "Robot C 2.85 ± 0.84; demonstrations "
+              + ", ".join(f"{PAPER_LABEL[s][0]} {n:.2f}" for s, n in PAPER_DEMONSTRATIONS.items()) + ".", ""]
     lines += ["## Levels", "", "Evaluation levels (taught in this order; Table I query states come from these):", ""]
     lines += [f"- `{shown(p)}`" for p in meta["levels"]]
     if any(shown(p) == in_shared(p) for p in meta["levels"]):
@@ -287,10 +289,18 @@ def findings(t1: dict, demos: dict, diag: dict, paired: dict) -> list[str]:
                    f"kNN's under equal weights in {diag['adaptive']['same_as_knn']:.0%} of cases.")
     if "adaptive" in demos and "knn" in demos:
         a, b = demos["adaptive"]["total"][0], demos["knn"]["total"][0]
-        saved = (b - a) / b * 100 if b else 0
-        out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f} ({abs(saved):.0f}% "
-                   f"{'fewer' if saved >= 0 else 'more'} with adaptive; the paper: 38% fewer).")
+        pa, pb = PAPER_DEMONSTRATIONS["adaptive"], PAPER_DEMONSTRATIONS["knn"]
+        out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f}, {fewer_or_more(a, b)} with adaptive "
+                   f"((kNN - adaptive) / kNN). The paper: {pa:.2f} vs {pb:.2f}, {fewer_or_more(pa, pb)} by the "
+                   f"same measure; its \"38% less\" is the difference over adaptive's count (kNN was given "
+                   f"{(pb - pa) / pa:.0%} more).")
     return out
+
+
+def fewer_or_more(a: float, b: float) -> str:
+    """How many fewer (or more) a is than b, as a share of b: "27% fewer"."""
+    share = (b - a) / b if b else 0.0
+    return f"{abs(share):.0%} {'fewer' if share >= 0 else 'more'}"
 
 
 def write_report(out_dir: Path, results: list[R.JobResult], meta: dict) -> dict:

@@ -1,6 +1,8 @@
 """`teachpad bench table1` end to end on a tiny run: one level, one seed, a two-round cap."""
 import csv
 import json
+import statistics
+from itertools import dropwhile, takewhile
 from pathlib import Path
 
 import pytest
@@ -9,7 +11,7 @@ from PIL import Image
 from app.cli import main
 from bench import table1
 from bench.tuning import TUNING_LEVELS
-from bench.report import SHOT_COLUMNS, shown
+from bench.report import PAPER_LABEL, SHOT_COLUMNS, findings, shown
 from web_tablet.levels import bundled_level_paths
 
 DIRECT = str(bundled_level_paths()[0])
@@ -51,6 +53,55 @@ def test_csv_has_every_shot(tiny):
     assert n_teach == summary["demonstrations"]["adaptive"]["total"][0]
     for r in rows:
         assert 0 <= float(r["log_score"]) <= 6 and 0 < float(r["power"]) <= 1
+
+
+def markdown_table(text: str, after: str) -> list[dict]:
+    """The rows of the first Markdown table after the line `after`, as dicts keyed by its header."""
+    lines = text.split(after + "\n", 1)[1].splitlines()
+    table = list(takewhile(lambda line: line.startswith("|"), dropwhile(lambda line: not line.startswith("|"), lines)))
+    cells = [[c.strip() for c in line.strip().strip("|").split("|")] for line in table]
+    return [dict(zip(cells[0], row)) for row in cells[2:]]
+
+
+def mean_sd(values) -> str:
+    values = list(values)
+    return f"{statistics.mean(values):.2f} ± {statistics.stdev(values) if len(values) > 1 else 0.0:.2f}"
+
+
+def test_report_values_are_those_of_the_shots(tiny):
+    """Table I, the teacher's mean, demonstrations (H2) and the demonstrations finding, recomputed
+    from shots.csv (every shot the run fired)."""
+    out, _ = tiny
+    text = (out / "report.md").read_text()
+    with (out / "shots.csv").open() as f:
+        shots = list(csv.DictReader(f))
+    for reuse in ("weighted-mean", "best-outcome"):
+        rows = markdown_table(text, f"### Reuse: {reuse}")
+        assert [row["k"] for row in rows] == [str(k) for k in range(1, 7)]
+        for row in rows:
+            for s in STRATEGIES:
+                scores = [float(r["log_score"]) for r in shots if r["phase"] == "query" and r["strategy"] == s
+                          and r["reuse"] == reuse and r["k"] == row["k"]]
+                assert row[PAPER_LABEL.get(s, s)] == mean_sd(scores), (reuse, row["k"], s)
+    taught = [r for r in shots if r["phase"] in ("teach", "help")]
+    assert f"over all its demonstrations: {mean_sd(float(r['log_score']) for r in taught)}." in text
+    demos = {s: sum(r["strategy"] == s for r in taught) for s in STRATEGIES}   # one seed: one run each
+    rows = {row["strategy"]: row for row in markdown_table(text, "## Demonstrations needed (H2)")}
+    for s in STRATEGIES:
+        assert rows[PAPER_LABEL.get(s, s)]["demonstrations, all levels"] == f"{demos[s]:.2f} ± 0.00"
+    a, b = demos["adaptive"], demos["knn"]
+    share = (b - a) / b
+    assert (f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f}, {abs(share):.0%} "
+            f"{'fewer' if share >= 0 else 'more'} with adaptive") in text
+
+
+def test_demonstrations_finding_compares_both_as_knn_minus_adaptive_over_knn():
+    """The paper's 21.17 vs 29.17 is 27% fewer as (B - A) / B; its "38%" is (B - A) / A. The project's
+    own figure is computed the same way as the paper's: 55.6 vs 50.0 is 11% more."""
+    (line,) = findings({"all": {}}, {"adaptive": {"total": (55.6, 9.0, 5)}, "knn": {"total": (50.0, 8.6, 5)}}, {}, {})
+    assert line.startswith("Demonstrations: adaptive 55.6 vs kNN 50.0, 11% more with adaptive ((kNN - adaptive) / kNN).")
+    assert "The paper: 21.17 vs 29.17, 27% fewer by the same measure" in line
+    assert "kNN was given 38% more" in line
 
 
 def test_plots_are_images(tiny):
