@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import threading
 from pathlib import Path
 
@@ -11,6 +12,7 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
 DEFAULT_LIBRARY = Path("logs") / "library.sqlite"
 DEFAULT_LOGS = Path("logs")
+MIN_TOKEN_CHARS = 8
 
 
 def register(sub) -> None:
@@ -21,7 +23,8 @@ def register(sub) -> None:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--host", default=DEFAULT_HOST, help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--host", default=DEFAULT_HOST, help="address to listen on (default 127.0.0.1); beyond "
+                   "loopback every client needs the token printed at start")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help="HTTP/websocket port (default 8080)")
     p.add_argument("--levels", nargs="*", default=[], metavar="PATH",
                    help="Science Birds level files or folders, after the bundled levels")
@@ -33,10 +36,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--udp-peer", metavar="HOST:PORT", help="where UDP packets go (default 127.0.0.1:PORT+1)")
     p.add_argument("--logs", type=Path, default=DEFAULT_LOGS, help="where session recordings go (default logs/)")
     p.add_argument("--no-record", action="store_true", help="do not record the session")
+    token = p.add_mutually_exclusive_group()
+    token.add_argument("--token", help="the secret every client must hold (default: a new one at each start "
+                       "when --host is not loopback, none on loopback)")
+    token.add_argument("--no-token", action="store_true",
+                       help="ask no token even beyond loopback: anyone who reaches the port may teach")
 
 
 def serve(args) -> int:
-    from app.server import Workstation, level_paths
+    from app.server import AUTO_TOKEN, Workstation, level_paths
     from app.udp import parse_address
 
     try:
@@ -46,8 +54,11 @@ def serve(args) -> int:
             raise ValueError(f"--spec {args.spec}: no such file")
         if args.k is not None and args.k < 1:
             raise ValueError(f"-k {args.k}: must be at least 1")
+        if args.token is not None and len(args.token) < MIN_TOKEN_CHARS:
+            raise ValueError(f"--token: at least {MIN_TOKEN_CHARS} characters")
+        token = None if args.no_token else AUTO_TOKEN if args.token is None else args.token
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
-                         args.udp, peer, logs_dir=None if args.no_record else args.logs)
+                         args.udp, peer, logs_dir=None if args.no_record else args.logs, token=token)
     except (ValueError, OSError) as e:  # bad arguments, an unreadable file, a port in use
         print(f"teachpad serve: {e}")
         return 2
@@ -57,7 +68,7 @@ def serve(args) -> int:
 
         install_shutdown(ws.recorder, signals=(signal.SIGTERM,))
         print(f"teachpad: recording to {ws.recorder.path}", flush=True)
-    print(f"teachpad: the workstation is at {ws.url}  (Ctrl-C to stop)", flush=True)
+    announce(ws, args.host)
     try:
         threading.Event().wait()
     except KeyboardInterrupt:
@@ -65,3 +76,40 @@ def serve(args) -> int:
     finally:
         ws.stop()
     return 0
+
+
+def announce(ws, host: str) -> None:
+    """Print where the workstation is; off loopback also the address on the network, as a QR code a
+    tablet's camera can open. Only here, in the terminal, does the token appear."""
+    from app.access import is_loopback, url_with_token
+
+    print(f"teachpad: the workstation is at {ws.token_url}  (Ctrl-C to stop)", flush=True)
+    if is_loopback(host):
+        return
+    if ws.access.token is None:
+        print(f"teachpad: warning: --no-token: anyone who can reach port {ws.port} of this machine can use "
+              "the workstation, change its library and write spec files", flush=True)
+    network = network_address(host)
+    if network is None:
+        return
+    url = url_with_token(f"http://{network}:{ws.port}", ws.access.token)
+    print(f"teachpad: on the network: {url}  (or scan this with the tablet)", flush=True)
+    import segno
+
+    segno.make(url, error="l").terminal(compact=True)
+    sys.stdout.flush()
+
+
+def network_address(host: str) -> str | None:
+    """The address other machines reach us at: `host` itself, or for a wildcard the one of the
+    interface that routes outwards (a UDP socket's connect sends nothing); None if there is none."""
+    import socket
+
+    if host not in ("0.0.0.0", "::", ""):
+        return f"[{host}]" if ":" in host else host
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("192.0.2.1", 9))   # TEST-NET-1: never reached, only routed
+            return s.getsockname()[0]
+        except OSError:
+            return None

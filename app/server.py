@@ -1,7 +1,8 @@
 """`teachpad serve`: the workstation's viser server. It builds the session (tablet, learner, Darwin),
 the 3D scene and the panel, routes drags on the tablet's screen to the session, and runs the 30 Hz loop:
 tick the session, draw the frame in one `server.atomic()` block, refresh the panel when it changed.
-Binds 127.0.0.1 unless `--host` asks otherwise (viser itself would listen on every interface).
+Binds 127.0.0.1 unless `--host` asks otherwise (viser itself would listen on every interface); every
+request passes app.access first (same origin; off loopback, the token).
 """
 from __future__ import annotations
 
@@ -10,9 +11,9 @@ import threading
 import time
 from pathlib import Path
 
-import viser
 
 from app import tablet_space
+from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
 from app.motion import MotionPlayer
 from app.panel import Panel
 from app.recorder import record_session
@@ -26,6 +27,7 @@ PANEL_FREE_SHARE = 0.6   # of a landscape view's width left of the "large" contr
 LANDSCAPE_ASPECT = 1.2   # narrower views (phones upright) get the panel as a bottom sheet
 log = logging.getLogger(__name__)
 TASK = "slingshot"
+AUTO_TOKEN = object()   # a token of its own when listening beyond loopback, none on loopback
 
 
 def default_spec_path() -> Path:
@@ -58,10 +60,13 @@ class Workstation:
                  spec_path: Path | None = None, library_path: Path = DEFAULT_LIBRARY,
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
-                 time_scale: float = 1.0, logs_dir: Path | None = None, file_roots: list[Path] | None = None):
+                 time_scale: float = 1.0, logs_dir: Path | None = None, file_roots: list[Path] | None = None,
+                 token=AUTO_TOKEN):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
         `logs_dir`: record the session there (app.recorder), None: no recording; `file_roots`: the
-        folders the panel may read and write (default: the working folder and the library's)."""
+        folders the panel may read and write (default: the working folder and the library's);
+        `token`: the secret every client must hold (a string), None for none; by default one is made
+        when `host` is not loopback."""
         from learner.core import Learner
         from learner.library import CaseLibrary
         from learner.spec import parse_spec
@@ -76,7 +81,10 @@ class Workstation:
         self.session = Session(levels or level_paths(None), learner, MotionPlayer(room),
                                settings=settings, spec_text=spec_text)
         self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        if token is AUTO_TOKEN:
+            token = None if is_loopback(host) else new_token()
+        self.access = Access(token, loopback_only=is_loopback(host))
+        self.server = guarded_server(self.access, host, port)
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
@@ -100,7 +108,13 @@ class Workstation:
     @property
     def url(self) -> str:
         host = self.server.get_host()
-        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.port}"
+        host = "127.0.0.1" if host in ("0.0.0.0", "") else "[::1]" if host in ("::", "::1") else host
+        return f"http://{host}:{self.port}"
+
+    @property
+    def token_url(self) -> str:
+        """The URL to open: with the token when one is asked for (never shown to any page)."""
+        return url_with_token(self.url, self.access.token)
 
     # ---- input ----------------------------------------------------------------------------------
     async def _on_drag(self, event) -> None:

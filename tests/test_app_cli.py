@@ -9,6 +9,7 @@ import sys
 import threading
 
 import pytest
+import websockets.exceptions
 
 from viser_client import ViserTestClient
 
@@ -20,14 +21,18 @@ def _start(tmp_path, *extra):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
 
 
-def _url(proc, timeout=60.0) -> str:
+def _url(proc, timeout=60.0, until=None) -> str:
+    """The printed loopback URL; with `until` (a regex), also every line up to one it finds (in `proc.lines`)."""
     found = {}
+    proc.lines = []
 
     def read():
         for line in proc.stdout:
-            m = re.search(r"workstation is at (http://127\.0\.0\.1:(\d+))", line)
+            proc.lines.append(line)
+            m = re.search(r"workstation is at (http://127\.0\.0\.1:(\d+)\S*)", line)
             if m:
-                found["url"] = m.group(1)
+                found.setdefault("url", m.group(1))
+            if "url" in found and (until is None or re.search(until, line)):
                 return
 
     t = threading.Thread(target=read, daemon=True)
@@ -41,6 +46,7 @@ def test_serve_prints_a_loopback_url_and_stops_on_ctrl_c(tmp_path):
     proc = _start(tmp_path)
     try:
         url = _url(proc)
+        assert "token" not in url, "no token on loopback by default"
         with ViserTestClient(int(url.rsplit(":", 1)[1])) as client:
             client.gui_uuid("Darwin, your turn")
             assert client.wait_for(lambda: client.node("/tablet/screen"), what="the tablet")
@@ -51,7 +57,38 @@ def test_serve_prints_a_loopback_url_and_stops_on_ctrl_c(tmp_path):
             proc.kill()
 
 
+def test_serve_on_the_network_prints_the_token_url_and_its_qr_code(tmp_path):
+    proc = _start(tmp_path, "--host", "0.0.0.0")
+    try:
+        url = _url(proc, until="^\u2580+$")   # the QR code's last row: upper half blocks only
+        m = re.fullmatch(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]{32,})", url)
+        assert m, url
+        port, token = int(m.group(1)), m.group(2)
+        assert sum("\u2588" in line for line in proc.lines) > 10, "a QR code is drawn"
+        with pytest.raises(websockets.exceptions.InvalidStatus):
+            ViserTestClient(port)
+        with ViserTestClient(port, token=token) as client:
+            client.gui_uuid("Darwin, your turn")
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_serve_with_no_token_on_the_network_warns(tmp_path):
+    proc = _start(tmp_path, "--host", "0.0.0.0", "--no-token")
+    try:
+        _url(proc, until="warning")
+        assert any("warning: --no-token" in line for line in proc.lines)
+        assert not any("token=" in line for line in proc.lines)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+
+
 @pytest.mark.parametrize("args, message", [
+    (["--token", "short"], "--token: at least 8 characters"),
     (["--levels", "no/such/level.xml"], "--levels no/such/level.xml: no such file or folder"),
     (["-k", "0"], "-k 0: must be at least 1"),
     (["--udp", "9999", "--udp-peer", "nowhere"], "--udp-peer: expected HOST:PORT"),

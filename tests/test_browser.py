@@ -54,10 +54,10 @@ def wait(cond, timeout=30.0, what=""):
         time.sleep(0.02)
 
 
-def open_page(browser, ws, touch=False):
+def open_page(browser, ws, touch=False, url=None):
     context = browser.new_context(viewport=VIEWPORT, has_touch=touch)
     page = context.new_page()
-    page.goto(ws.url)
+    page.goto(url or ws.url)
     page.wait_for_selector("canvas", timeout=30_000)
     page.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=30_000)
     wait(lambda: ws.server.get_clients(), what="the browser registering")
@@ -69,8 +69,8 @@ def open_page(browser, ws, touch=False):
 
 
 def _dismiss_notifications(page):
-    for button in page.locator("button.mantine-Notification-closeButton").all():
-        button.click()
+    # hidden, not clicked: on a loaded machine a click waits for frames software WebGL is slow to draw
+    page.add_style_tag(content=".mantine-Notification-root { display: none !important; }")
 
 
 def client_of(ws):
@@ -193,3 +193,23 @@ def test_spec_editor_applies(browser, station):
         assert "birdsLeft" not in [f.name for f in station.session.learner.spec.problem]
     finally:
         context.close()
+
+
+def test_on_the_network_the_token_url_opens_the_page_and_the_bare_url_does_not(browser, tmp_path):
+    ws = Workstation(host="0.0.0.0", port=0, library_path=tmp_path / "library.sqlite",
+                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
+    try:
+        context = browser.new_context(viewport=VIEWPORT)
+        refused = context.new_page().goto(ws.url)
+        assert refused.status == 403 and "token" in refused.text()
+        context.close()
+        assert not ws.server.get_clients()
+        context, page = open_page(browser, ws, url=ws.token_url)   # the page connects with the cookie
+        assert ws.access.token not in page.url, "the token leaves the address bar"
+        assert ws.access.token not in page.content()
+        page.get_by_role("button", name="Darwin, your turn").click()
+        wait(lambda: ws.session.phase != "teacher" or ws.session.history.conversation, what="the click")
+        shot(page, "token-url.png")
+        context.close()
+    finally:
+        ws.stop()

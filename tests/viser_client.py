@@ -7,9 +7,11 @@ Wire format (viser/infra/_infra.py): server -> client frames are
 followed by raw numpy buffers, each 8-byte aligned, referenced from the messages by
 `{"__binary_index": i, "dtype": ...}` placeholders. Client -> server frames are one msgpack dict each.
 A client is only registered (and its GUI and drag events dispatched) after its first camera message.
+With a `token`, the client first opens the token URL as a browser does and carries the cookie it gets.
 """
 from __future__ import annotations
 
+import http.client
 import threading
 import time
 from typing import Any, Callable, Iterable
@@ -37,7 +39,8 @@ class ViserTestClient:
     """One simulated browser tab. State is updated by a reader thread; use `wait_for` to wait on it."""
 
     def __init__(self, port: int, host: str = "127.0.0.1", timeout: float = 10.0,
-                 camera_position=(0.9, 0.0, 0.45), camera_look_at=(0.15, 0.0, 0.0)):
+                 camera_position=(0.9, 0.0, 0.45), camera_look_at=(0.15, 0.0, 0.0),
+                 token: str | None = None, origin: str | None = None):
         self.timeout = timeout
         self.gui: dict[str, dict] = {}        # uuid -> {"type": ..., "props": {...}}
         self.scene: dict[str, dict] = {}      # name -> {"type", "props", "position", "wxyz", "visible"}
@@ -45,9 +48,10 @@ class ViserTestClient:
         self.received = 0
         self._cond = threading.Condition()
         self._closed = False
+        cookies = {"Cookie": token_cookie(host, port, token)} if token is not None else None
         self._ws = websockets.sync.client.connect(
             f"ws://{host}:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
-            open_timeout=timeout)
+            open_timeout=timeout, origin=origin, additional_headers=cookies)
         self._reader = threading.Thread(target=self._read_loop, daemon=True)
         self._reader.start()
         self.send_camera(camera_position, camera_look_at)
@@ -209,6 +213,26 @@ class ViserTestClient:
             if on_update:
                 on_update(i)
         self.send(message("end", points[-1]))
+
+
+def http_get(host: str, port: int, path: str = "/", headers: dict | None = None):
+    """One HTTP GET, redirects not followed: (status, headers, body)."""
+    conn = http.client.HTTPConnection(host, port, timeout=10)
+    try:
+        conn.request("GET", path, headers=headers or {})
+        r = conn.getresponse()
+        return r.status, r.headers, r.read()
+    finally:
+        conn.close()
+
+
+def token_cookie(host: str, port: int, token: str) -> str:
+    """Open `/?token=...` and return the cookie (`name=value`) the answer sets."""
+    status, headers, _ = http_get(host, port, f"/?token={token}")
+    cookie = headers.get("Set-Cookie")
+    if status != 303 or cookie is None:
+        raise PermissionError(f"the token URL answered {status} without a cookie")
+    return cookie.split(";", 1)[0]
 
 
 def decode_frame(frame: bytes) -> list[dict]:
