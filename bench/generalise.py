@@ -5,8 +5,7 @@ become the unseen-variant and unseen-level tables, the demonstrations each learn
 with plots (`bench.generalise_report`)."""
 from __future__ import annotations
 
-import json
-import pickle
+import resource
 import shlex
 import sys
 import time
@@ -18,12 +17,18 @@ from bench.learners import STRATEGIES
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
 from bench.specs import load_specs
-from bench.table1 import (RAW_RESULTS, machine_text, reach_text, add_spec_argument, jsonable, make_jobs,
+from bench.table1 import (add_spec_argument, machine_text, make_jobs, print_done, reach_text, save_run,
                           spec_names, tune, tuning_note)
 from bench.tuning import TUNING_LEVELS, check_readable, check_separate, level_files
 from bench.unseen import PROTOCOLS, GeneraliseJob, OracleTask, VariantTask, run_task, task_label
 
 VARIANTS, TEST_VARIANTS, QUERIES = 3, 2, 2  # defaults: taught and tested variants per level, states per variant
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and of its finished children (the pool's workers), user and system."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 def is_tuning_run(levels: list[str], tuning: list[str]) -> bool:
@@ -55,7 +60,7 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     `out` (if given); return the summary."""
     from bench.generalise_report import write_report  # here, not at import: the CLI starts without matplotlib
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), cpu_seconds()
     strategies = list(strategies or STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
     check_readable(levels + tuning_levels)
@@ -77,18 +82,14 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     oracle = [q["log_score"] for per_variant in finished[:len(oracle_tasks)] for q in per_variant]
     done = finished[len(oracle_tasks):]
     meta = {"teacher": teacher, "seeds": seeds, "seed_list": list(range(seeds)), "command": command,
-            "seconds": time.perf_counter() - t0, "machine": machine_text(), "levels": [s.level for s in usable],
+            "seconds": time.perf_counter() - t0, "cpu_seconds": cpu_seconds() - cpu0, "machine": machine_text(), "levels": [s.level for s in usable],
             "variant_sets": sets, "tuning_levels": tuning_levels, "tuning_run": tuning_run,
             "tuning_note": tuning_note(params), "specs": spec_names(specs), "variants": variants,
             "test_variants": test_variants, "queries": queries, "cap": cap, "reach": reach_text(done),
             "oracle": R.mean_sd(oracle), "cache": cache}
     summary = summarise(done, meta)
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        with (out / RAW_RESULTS).open("wb") as f:  # first, so a run is never lost to a report error
-            pickle.dump({"results": done, "meta": meta}, f)
-        summary["files"] = {k: str(v) for k, v in write_report(out, done, meta).items()}
+        summary["files"] = save_run(Path(out), done, meta, write_report)
     return summary
 
 
@@ -108,6 +109,7 @@ def summarise(done: list[R.JobResult], meta: dict) -> dict:
                           for p in PROTOCOLS},
         "seed_means": {p: R.table1(done, p)["seed_means"] for p in PROTOCOLS},
         "run": {"teacher": meta["teacher"], "seeds": meta["seeds"], "seconds": round(meta["seconds"], 1),
+                "cpu_seconds": round(meta["cpu_seconds"], 1),
                 "variants": meta["variants"], "test_variants": meta["test_variants"], "queries": meta["queries"],
                 "levels": meta["levels"], "specs": meta["specs"], "tuning_run": meta["tuning_run"],
                 "variant_files": {s.name: {"train": list(s.train), "test": list(s.test), "notes": list(s.notes)}
@@ -155,8 +157,4 @@ def _cli(args) -> int:
     except ValueError as e:
         print(f"teachpad bench generalise: {e}", file=sys.stderr)
         return 2
-    if args.json:
-        print(json.dumps(jsonable(summary), indent=1))
-    else:
-        print(f"generalise: {summary['run']['seconds']:.0f} s; report in {summary['files']['report']}")
-    return 0
+    return print_done("generalise", summary, args.json, summary["run"]["seconds"])

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from bench import results as R
-from bench.report import (PAPER_LABEL, fmt, plot_learning_curves, plot_scatter, plot_weights, plt, shown,
-                          shown_command, spec_text, strategies_in, write_csv)
+from bench.report import (PAPER_LABEL, demonstration_rows, demonstrations_finding, fmt, plot_learning_curves,
+                          paired_rows, plot_scatter, plot_weights, plt, shown, shown_command, spec_text, strategies_in,
+                          weighting_rows, write_csv)
 
 TITLES = {"unseen_variants": "Unseen variants (other variants of the levels taught)",
           "unseen_levels": "Unseen levels (each level left out of teaching in turn)"}
@@ -57,17 +58,6 @@ def _table(by_k: dict, learners: list[str]) -> list[str]:
     return lines
 
 
-def _paired(by_k: dict, learners: list[str]) -> list[str]:
-    lines = ["| k | " + " | ".join(label(s) for s in learners) + " |", "|---|" + "---|" * len(learners)]
-    for k in sorted(by_k):
-        cells = []
-        for s in learners:
-            m, sd, n, wins = by_k[k].get(s, (0, 0, 0, 0))
-            cells.append("–" if n == 0 else f"{m:+.2f} ± {sd:.2f} ({wins}/{n})")
-        lines.append(f"| {k} | " + " | ".join(cells) + " |")
-    return lines
-
-
 def protocol_section(results: list[R.JobResult], protocol: str) -> list[str]:
     learners = strategies_in(results)
     t = R.table1(results, protocol)
@@ -87,7 +77,7 @@ def protocol_section(results: list[R.JobResult], protocol: str) -> list[str]:
                   "Per seed, the learner's mean log score minus kNN's (same teacher, same seed, same spec, so the "
                   "same first demonstrations); mean ± sd over seeds, and in how many seeds the learner did better.", ""]
         for reuse, by_k in paired.items():
-            lines += [f"Reuse {reuse}:", ""] + _paired(by_k, others) + [""]
+            lines += [f"Reuse {reuse}:", ""] + paired_rows(by_k, others, label) + [""]
     reuse0 = next(iter(t["all"]))
     lines += [f"### Test variants' starts and later states ({reuse0})", "",
               "| k | states | " + " | ".join(label(s) for s in learners) + " |", "|---|---|" + "---|" * len(learners)]
@@ -160,13 +150,7 @@ def findings(results: list[R.JobResult], meta: dict) -> list[str]:
         best = max(t[1].items(), key=lambda kv: kv[1][0])
         out.append(f"Best learner on unseen variants at k = 1 (weighted-mean): {label(best[0])} {fmt(best[1])}, "
                    f"against the oracle's {fmt(meta['oracle'])} from the same states.")
-    demos = R.demonstrations_summary(results)
-    if "adaptive" in demos and "knn" in demos:
-        a, b = demos["adaptive"]["total"][0], demos["knn"]["total"][0]
-        saved = (b - a) / b * 100 if b else 0
-        out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f} ({abs(saved):.0f}% "
-                   f"{'fewer' if saved >= 0 else 'more'} with adaptive; the paper: 38% fewer).")
-    return out
+    return out + demonstrations_finding(R.demonstrations_summary(results))
 
 
 def markdown(results: list[R.JobResult], meta: dict) -> str:
@@ -176,7 +160,8 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
     base_names = list(dict.fromkeys(a for r in results for a in r.demonstrations))
     lines = [f"# Generalisation: {meta['teacher']} teacher, {meta['seeds']} seed(s)", "",
              f"Command: `{shown_command(meta['command'])}`  ",
-             f"Wall time: {meta['seconds']:.0f} s on {meta['machine']}  ",
+             f"Wall time: {meta['seconds']:.0f} s, CPU time {meta['cpu_seconds']:.0f} s (this process and its "
+             f"workers), on {meta['machine']}  ",
              f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}  ",
              f"Feature specs: {spec_text(meta)}", ""]
     lines += levels_section(meta)
@@ -194,22 +179,12 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
               "Over all taught variants of a level; the teacher stopped on each variant by the paper's rule.", "",
               "| learner | all levels | " + " | ".join(f"`{lv}`" for lv in base_names) + " | why teaching stopped (variants) |",
               "|---|---|" + "---|" * len(base_names) + "---|"]
-    for s in learners:
-        d = demos[s]
-        lines.append(f"| {label(s)} | {fmt(d['total'])} | "
-                     + " | ".join(fmt(d["per_level"].get(lv, (0, 0, 0))) for lv in base_names)
-                     + " | " + ", ".join(f"{k} {v}" for k, v in d["stops"].items()) + " |")
-    diag = R.diagnostics_summary(results)
+    lines += demonstration_rows(demos, learners, base_names, label)
     lines += ["", "## What the weighting changed (unseen variants)", "",
               "How often the k cases retrieved are as near under equal weights as kNN's own k on the same library "
               "(the weighting changed nothing but ties), how often a test state has an exact match in the library, "
-              "and the shrinkage the final weight fit chose.", "",
-              "| learner | same as kNN | exact match | final fit |", "|---|---|---|---|"]
-    for s in learners:
-        d = diag.get(s)
-        if d:
-            lines.append(f"| {label(s)} | {d['same_as_knn']:.0%} | {d['exact_match']:.0%} | "
-                         + ", ".join(f"{k} ×{v}" for k, v in sorted(d["shrinkage"].items())) + " |")
+              "and the shrinkage the final weight fit chose.", ""]
+    lines += weighting_rows(results, learners, label)
     lines += ["", "## Findings", ""] + [f"- {x}" for x in findings(results, meta)] + [""]
     if meta.get("reach"):
         lines += ["## Darwin's reach", "", meta["reach"], ""]

@@ -202,15 +202,7 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
                   "Per seed, the strategy's mean log score minus kNN's (same teacher, same seed, so the same "
                   "first demonstrations); mean ± sd over seeds, and in how many seeds the strategy did better.", ""]
         for reuse, by_k in paired.items():
-            lines += [f"Reuse {reuse}:", "", "| k | " + " | ".join(PAPER_LABEL.get(s, s) for s in others) + " |",
-                      "|---|" + "---|" * len(others)]
-            for k in sorted(by_k):
-                cells = []
-                for s in others:
-                    m, sd, n, wins = by_k[k].get(s, (0, 0, 0, 0))
-                    cells.append("–" if n == 0 else f"{m:+.2f} ± {sd:.2f} ({wins}/{n})")
-                lines.append(f"| {k} | " + " | ".join(cells) + " |")
-            lines.append("")
+            lines += [f"Reuse {reuse}:", ""] + paired_rows(by_k, others) + [""]
     reuse0 = next(iter(t1["all"]), None)
     if reuse0 is not None:
         lines += [f"### Level starts and later states ({reuse0})", "",
@@ -235,24 +227,14 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
               "| strategy | demonstrations, all levels | " + " | ".join(f"`{lv}`" for lv in meta["level_names"])
               + " | why teaching stopped (levels) |",
               "|---|---|" + "---|" * len(meta["level_names"]) + "---|"]
-    for s in strategies:
-        d = demos[s]
-        lines.append(f"| {PAPER_LABEL.get(s, s)} | {fmt(d['total'])} | "
-                     + " | ".join(fmt(d["per_level"].get(lv, (0, 0, 0))) for lv in meta["level_names"])
-                     + " | " + ", ".join(f"{k} {v}" for k, v in d["stops"].items()) + " |")
+    lines += demonstration_rows(demos, strategies, meta["level_names"])
     lines += ["", "Demonstrations Darwin asked for (the `ask` learner) count as demonstrations.", ""]
-    diag = R.diagnostics_summary(results)
     lines += ["## What the weighting changed", "",
               "Measured on each run's own final library, over its Table I retrievals: how often the k cases "
               "retrieved are as near under equal weights as kNN's own k (the weighting changed nothing but "
               "ties); how often a query state has an exact match (distance 0) in the library; and the "
-              "shrinkage the final weight fit chose (cross-validated; equal weights = plain kNN).", "",
-              "| strategy | same as kNN | exact match | final fit |", "|---|---|---|---|"]
-    for s in strategies:
-        d = diag.get(s)
-        if d:
-            lines.append(f"| {PAPER_LABEL.get(s, s)} | {d['same_as_knn']:.0%} | {d['exact_match']:.0%} | "
-                         + ", ".join(f"{k} ×{v}" for k, v in sorted(d["shrinkage"].items())) + " |")
+              "shrinkage the final weight fit chose (cross-validated; equal weights = plain kNN).", ""]
+    lines += weighting_rows(results, strategies)
     cv = R.cv_summary(results)
     if cv:
         lines += ["", "F1's cross-validated held-out retrieval error (solution distance to the retrieved "
@@ -261,12 +243,44 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
                   "shrunk λ within one standard error of the best.", "",
                   "| " + " | ".join("inf" if lam == float("inf") else f"λ = {lam:g}" for lam in cv) + " |",
                   "|" + "---|" * len(cv), "| " + " | ".join(f"{m:.4f} ± {sd:.4f}" for m, sd, _ in cv.values()) + " |"]
-    lines += ["", "## Findings", ""] + [f"- {x}" for x in findings(t1, demos, diag, paired)] + [""]
+    found = findings(t1, demos, R.diagnostics_summary(results), paired)
+    lines += ["", "## Findings", ""] + [f"- {x}" for x in found] + [""]
     if meta.get("reach"):
         lines += ["## Darwin's reach", "", meta["reach"], ""]
     lines += ["## Files", "", "- `shots.csv`: every shot fired (teaching, Darwin's attempts, help, Table I queries)",
               "- `learning_curves.png`, `weights.png` (Fig. 7), `retrieval_scatter.png` (Fig. 8)", ""]
     return "\n".join(lines)
+
+
+def paired_rows(by_k: dict, learners: list[str], label=None) -> list[str]:
+    """A table of paired differences against kNN: rows k, columns learners, cells mean ± sd (wins/seeds)."""
+    label = label or (lambda s: PAPER_LABEL.get(s, s))
+    lines = ["| k | " + " | ".join(label(s) for s in learners) + " |", "|---|" + "---|" * len(learners)]
+    for k in sorted(by_k):
+        cells = []
+        for s in learners:
+            m, sd, n, wins = by_k[k].get(s, (0, 0, 0, 0))
+            cells.append("–" if n == 0 else f"{m:+.2f} ± {sd:.2f} ({wins}/{n})")
+        lines.append(f"| {k} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def demonstration_rows(demos: dict, learners: list[str], levels: list[str], label=None) -> list[str]:
+    """Rows of the demonstrations table: each learner's total, per level, and why teaching stopped."""
+    label = label or (lambda s: PAPER_LABEL.get(s, s))
+    return [f"| {label(s)} | {fmt(demos[s]['total'])} | "
+            + " | ".join(fmt(demos[s]["per_level"].get(lv, (0, 0, 0))) for lv in levels)
+            + " | " + ", ".join(f"{k} {v}" for k, v in demos[s]["stops"].items()) + " |" for s in learners]
+
+
+def weighting_rows(results: list[R.JobResult], learners: list[str], label=None) -> list[str]:
+    """The table of what each weighting changed against kNN on the same library (`diagnostics_summary`)."""
+    label = label or (lambda s: PAPER_LABEL.get(s, s))
+    diag = R.diagnostics_summary(results)
+    return ["| strategy | same as kNN | exact match | final fit |", "|---|---|---|---|"] + [
+        f"| {label(s)} | {diag[s]['same_as_knn']:.0%} | {diag[s]['exact_match']:.0%} | "
+        + ", ".join(f"{k} ×{v}" for k, v in sorted(diag[s]["shrinkage"].items())) + " |"
+        for s in learners if s in diag]
 
 
 def findings(t1: dict, demos: dict, diag: dict, paired: dict) -> list[str]:
@@ -291,14 +305,19 @@ def findings(t1: dict, demos: dict, diag: dict, paired: dict) -> list[str]:
         out.append(f"The adaptive learner's cross-validated shrinkage chose plain equal weights in "
                    f"{lam.get('equal weights', 0)} of {runs} runs; its Table I retrievals were as near as "
                    f"kNN's under equal weights in {diag['adaptive']['same_as_knn']:.0%} of cases.")
-    if "adaptive" in demos and "knn" in demos:
-        a, b = demos["adaptive"]["total"][0], demos["knn"]["total"][0]
-        pa, pb = PAPER_DEMONSTRATIONS["adaptive"], PAPER_DEMONSTRATIONS["knn"]
-        out.append(f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f}, {fewer_or_more(a, b)} with adaptive "
-                   f"((kNN - adaptive) / kNN). The paper: {pa:.2f} vs {pb:.2f}, {fewer_or_more(pa, pb)} by the "
-                   f"same measure; its \"38% less\" is the difference over adaptive's count (kNN was given "
-                   f"{(pb - pa) / pa:.0%} more).")
-    return out
+    return out + demonstrations_finding(demos)
+
+
+def demonstrations_finding(demos: dict) -> list[str]:
+    """Adaptive's demonstrations against kNN's, and the paper's, measured the same way."""
+    if "adaptive" not in demos or "knn" not in demos:
+        return []
+    a, b = demos["adaptive"]["total"][0], demos["knn"]["total"][0]
+    pa, pb = PAPER_DEMONSTRATIONS["adaptive"], PAPER_DEMONSTRATIONS["knn"]
+    return [f"Demonstrations: adaptive {a:.1f} vs kNN {b:.1f}, {fewer_or_more(a, b)} with adaptive "
+            f"((kNN - adaptive) / kNN). The paper: {pa:.2f} vs {pb:.2f}, {fewer_or_more(pa, pb)} by the "
+            f"same measure; its \"38% less\" is the difference over adaptive's count (kNN was given "
+            f"{(pb - pa) / pa:.0%} more)."]
 
 
 def fewer_or_more(a: float, b: float) -> str:

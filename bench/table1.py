@@ -74,12 +74,16 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
             "queries": queries, "reach": reach_text(done), "oracle": R.mean_sd(q["log_score"] for q in oracle_scores)}
     summary = summarise(done, meta)
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        with (out / RAW_RESULTS).open("wb") as f:  # first, so a run is never lost to a report error
-            pickle.dump({"results": done, "meta": meta}, f)
-        summary["files"] = {k: str(v) for k, v in write_report(out, done, meta).items()}
+        summary["files"] = save_run(Path(out), done, meta, write_report)
     return summary
+
+
+def save_run(out: Path, done: list[R.JobResult], meta: dict, write_report) -> dict:
+    """`results.pickle` (first, so a run is never lost to a report error), then the report; the paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / RAW_RESULTS).open("wb") as f:
+        pickle.dump({"results": done, "meta": meta}, f)
+    return {k: str(v) for k, v in write_report(out, done, meta).items()}
 
 
 def tuning_note(params: dict) -> str:
@@ -167,8 +171,13 @@ def _cli(args) -> int:
     except ValueError as e:
         print(f"teachpad bench table1: {e}", file=sys.stderr)
         return 2
-    if args.json:
+    return print_done("table1", summary, args.json, summary["seconds"])
+
+
+def print_done(command: str, summary: dict, as_json: bool, seconds: float) -> int:
+    """The summary as JSON, or where the report went; exit code 0."""
+    if as_json:
         print(json.dumps(jsonable(summary), indent=1))
     else:
-        print(f"table1: {summary['seconds']:.0f} s; report in {summary['files']['report']}")
+        print(f"{command}: {seconds:.0f} s; report in {summary['files']['report']}")
     return 0
