@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from bench import results as R
-from bench.cache import DEFAULT_DIR, file_digest
+from bench.cache import DEFAULT_DIR, code_digest, file_digest
 from bench.learners import STRATEGIES
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
@@ -61,6 +61,7 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     from bench.generalise_report import write_report  # here, not at import: the CLI starts without matplotlib
 
     t0, cpu0 = time.perf_counter(), cpu_seconds()
+    code_digest()  # read once here: the pool's workers inherit it, so every entry of this run has one key
     strategies = list(strategies or STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
     check_readable(levels + tuning_levels)
@@ -75,8 +76,9 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     jobs = make_jobs([s.level for s in usable], teacher, seeds, strategies, queries, cap, params, specs,
                      job=GeneraliseJob, train=tuple(s.train for s in usable), test=tuple(s.test for s in usable),
                      cache=cache)
-    # every strategy replays the teacher's rounds of its seed from the cache: teach the seeds first
-    jobs.sort(key=lambda j: (strategies.index(j.strategy) > 0, j.seed))
+    # every job replays the teacher's rounds of its seed from the cache: one job per seed goes first
+    firsts = {j.seed: id(j) for j in reversed(jobs)}
+    jobs.sort(key=lambda j: (firsts[j.seed] != id(j), j.seed))
     oracle_tasks = [OracleTask(f, i, queries, cache) for i, s in enumerate(usable) for f in s.test]
     finished = _phase(run_task, oracle_tasks + jobs, "generalise", workers, dask_address, progress)
     oracle = [q["log_score"] for per_variant in finished[:len(oracle_tasks)] for q in per_variant]

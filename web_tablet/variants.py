@@ -207,8 +207,8 @@ def _label(objects, members) -> str:
         return f"{tid} ({o.material + ' ' if o.material else ''}{o.type} at x={o.x:.2f})"
     kinds = Counter(objects[i][1].kind for i in members)
     parts = [f"{kinds[k]} {k}{'s' if kinds[k] > 1 else ''}" for k in ("block", "pig", "tnt") if kinds[k]]
-    xs = [objects[i][1].x for i in members]
-    return f"the {' and '.join(parts)} at x={min(xs):.2f}..{max(xs):.2f}"
+    lo, hi = (f"{f(objects[i][1].x for i in members):.2f}" for f in (min, max))
+    return f"the {' and '.join(parts)} at x={lo}" + (f"..{hi}" if hi != lo else "")
 
 
 def clusters(boxes: list[Box], gap: float) -> list[list[int]]:
