@@ -1,6 +1,8 @@
 """`teachpad bench ...`."""
 from __future__ import annotations
 
+import sys
+
 from bench import speed
 
 
@@ -11,14 +13,16 @@ def register(sub, extra_speed_sections=None) -> None:
     bsub = bench.add_subparsers(dest="bench_command", metavar="BENCH", required=True)
     p = bsub.add_parser("speed", help="speed and memory of every part (printed, not asserted)")
     p.add_argument("--only", nargs="*", help="section names to run (default: all)")
-    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--json", action="store_true", help="print the results as JSON, and nothing else on stdout")
+    p.add_argument("--compare", metavar="FILE", help="print each figure beside the one in FILE (an earlier --json "
+                                                     "output) and the ratio now / then")
 
     def run_speed(args) -> int:
         extra = extra_speed_sections() if extra_speed_sections else {}
         try:
-            speed.run(args.only, extra, as_json=args.json)
+            speed.run(args.only, extra, as_json=args.json, compare=args.compare)
         except ValueError as e:
-            print(f"teachpad bench speed: {e}")
+            print(f"teachpad bench speed: {e}", file=sys.stderr)
             return 2
         return 0
 

@@ -6,10 +6,13 @@ import the app), through `run(extra_sections=...)`.
 """
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import os
 import platform
 import statistics
+import sys
 import time
 from dataclasses import asdict, dataclass
 from typing import Callable, Iterable
@@ -28,6 +31,7 @@ class Measurement:
 
 
 Section = Callable[[], list[Measurement]]
+HIGHER_IS_BETTER = {"x", "k msg/s"}   # units of rates; every other figure (time, share, memory) is a cost
 
 
 def median_seconds(fn: Callable[[], object], repeats: int = 7, warmup: int = 1) -> float:
@@ -75,25 +79,101 @@ def builtin_sections() -> dict[str, Section]:
     return speed_sections.SECTIONS
 
 
+def load_results(path) -> dict:
+    """An earlier `--json` output, by (section, name); a file that is not one is refused with its name."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+        return {"machine": data.get("machine", {}),
+                "measurements": {(m["section"], m["name"]): m for m in data["measurements"]}}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+        raise ValueError(f"--compare {path}: not a `teachpad bench speed --json` output ({e})") from None
+
+
+def ratio(now: float, before: float) -> float:
+    """now / before (nan when either is missing or the earlier one is 0)."""
+    if before is None or not math.isfinite(before) or before == 0 or not math.isfinite(now):
+        return float("nan")
+    return now / before
+
+
+def _compared(m: Measurement, earlier: dict | None) -> str:
+    """ "  was V, xR faster/slower" beside a figure, or "  new" when the earlier run lacked it."""
+    if earlier is None:
+        return ""
+    old = earlier["measurements"].get((m.section, m.name))
+    if old is None:
+        return "  (not in the earlier run)"
+    r = ratio(m.value, old["value"])
+    if not math.isfinite(r):
+        return "  was not measured" if old["value"] is None else f"  was {old['value']:.4g}"
+    better = r > 1 if m.unit in HIGHER_IS_BETTER else r < 1
+    word = "same" if abs(r - 1) < 0.005 else ("better" if better else "worse")
+    return f"  was {old['value']:.4g}, ratio {r:.3g} ({word})"
+
+
+@contextlib.contextmanager
+def stdout_to_stderr():
+    """Send everything written to stdout meanwhile to stderr: viser prints its banner and "Server
+    stopped" whatever `verbose` says, and child processes inherit the descriptor, so this works on
+    file descriptor 1 as well as on `sys.stdout`."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        sys.stderr.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def run(only: Iterable[str] | None = None, extra_sections: dict[str, Section] | None = None,
-        as_json: bool = False, out=print) -> list[Measurement]:
+        as_json: bool = False, compare: str | None = None, out=print) -> list[Measurement]:
+    """Run the sections named in `only` (default: all) and print their figures, as text (beside the
+    figures of the earlier `--json` output `compare`, with the ratio) or as JSON on stdout alone."""
     sections = dict(builtin_sections())
     sections.update(extra_sections or {})
     names = list(only) if only else list(sections)
     unknown = [n for n in names if n not in sections]
     if unknown:
         raise ValueError(f"unknown speed section(s): {', '.join(unknown)}; known: {', '.join(sections)}")
+    earlier = load_results(compare) if compare else None
     results: list[Measurement] = []
+    measured_on, t0 = machine(), time.perf_counter()
     if not as_json:
-        out("machine: " + ", ".join(f"{k}={v}" for k, v in machine().items()))
+        out("machine: " + ", ".join(f"{k}={v}" for k, v in measured_on.items()))
+        if earlier:
+            out(f"compared with {compare}: " + ", ".join(f"{k}={v}" for k, v in earlier["machine"].items()))
     for name in names:
-        got = sections[name]()
+        if as_json:
+            with stdout_to_stderr():
+                got = sections[name]()
+        else:
+            got = sections[name]()
         results.extend(got)
         if not as_json:
             for m in got:
                 target = f"  (target {m.target})" if m.target else ""
                 note = f"  [{m.note}]" if m.note else ""
-                out(f"{m.section:>8}  {m.name:<58} {m.value:>12.4g} {m.unit:<8}{target}{note}")
+                out(f"{m.section:>8}  {m.name:<58} {m.value:>12.4g} {m.unit:<8}{target}{_compared(m, earlier)}{note}")
     if as_json:
-        out(json.dumps({"machine": machine(), "measurements": [asdict(m) for m in results]}, indent=2))
+        rows = [asdict(m) for m in results]
+        if earlier:
+            for row in rows:
+                old = earlier["measurements"].get((row["section"], row["name"]))
+                row["before"] = None if old is None else old["value"]
+                row["ratio"] = None if old is None else _json_number(ratio(row["value"], old["value"]))
+        measured_on["load_1min_end"] = machine()["load_1min"]
+        measured_on["seconds"] = round(time.perf_counter() - t0, 1)
+        doc = {"machine": measured_on, "measurements": [{**r, "value": _json_number(r["value"])} for r in rows]}
+        if earlier:
+            doc["compared_with"] = {"file": str(compare), "machine": earlier["machine"]}
+        out(json.dumps(doc, indent=2))
     return results
+
+
+def _json_number(v: float):
+    """JSON has no NaN: a skipped figure is null."""
+    return v if isinstance(v, (int, float)) and math.isfinite(v) else None

@@ -79,8 +79,9 @@ def section() -> list[Measurement]:
         out.append(Measurement(SECTION, f"snapshot + restore ({heavy.name})",
                                median_seconds(lambda: game.restore(game.snapshot()), 9) * 1e3, "ms"))
         text = packets.state_packet(game, 0)
-        out.append(Measurement(SECTION, f"state packet build ({heavy.name}, {len(text)} bytes)",
-                               median_seconds(lambda: packets.state_packet(game, 0), 21) * 1e3, "ms"))
+        out.append(Measurement(SECTION, f"state packet build ({heavy.name})",
+                               median_seconds(lambda: packets.state_packet(game, 0), 21) * 1e3, "ms",
+                               note=f"{len(text)} bytes"))
         out.append(Measurement(SECTION, f"state packet parse ({heavy.name})",
                                median_seconds(lambda: packets.parse_state_packet(text), 21) * 1e3, "ms"))
     from web_tablet.render import render_png

@@ -12,7 +12,7 @@ def test_help_lists_commands():
 
 def test_bench_speed_rejects_unknown_section(capsys):
     assert main(["bench", "speed", "--only", "no-such-section"]) == 2
-    assert "unknown speed section" in capsys.readouterr().out
+    assert "unknown speed section" in capsys.readouterr().err
 
 
 def test_console_entry_point_runs():
