@@ -200,6 +200,9 @@ def vector_spread(values, params: dict) -> dict:
 
 # ---------------------------------------------------------------- point sets
 
+POINTSET_BLOCK = 8192   # rows per block: the (slots x slots x rows) float32 temporaries stay in cache
+
+
 def pointset_distance(a: PointSets, b: PointSets, scale=1.0):
     """Symmetric chamfer distance with a cutoff: each point's distance to the nearest point of the other
     set, capped at `scale`, averaged over each set, the two averages averaged, over `scale`. Handles
@@ -207,35 +210,39 @@ def pointset_distance(a: PointSets, b: PointSets, scale=1.0):
     return _pointset_rows(a, b, float(scale))
 
 
+def _chamfer_sums(A, B, na, nb, scale: float, sum_a, sum_b) -> None:
+    """Add to sum_a (sum_b) each row's a (b) points' distances to the nearest point of the other set,
+    capped at `scale`, for a block of rows: the squared distances of every a slot to every b slot at
+    once (wa, wb, rows), the nearest taken on the squares (sqrt is monotonic: the same value, fewer
+    roots); padded slots are NaN and drop out through fmin, which ignores NaN. The sums run slot by
+    slot, so a row's distance does not depend on the rows computed beside it."""
+    d2 = np.subtract(B[0][None], A[0][:, None])
+    np.multiply(d2, d2, out=d2)
+    for axis in range(1, A.shape[0]):
+        t = np.subtract(B[axis][None], A[axis][:, None])
+        np.multiply(t, t, out=t)
+        np.add(d2, t, out=d2)
+    d2 = np.broadcast_to(d2, d2.shape[:2] + sum_a.shape)
+    for axis, counts, total in ((1, na, sum_a), (0, nb, sum_b)):
+        nearest = np.fmin.reduce(d2, axis=axis, initial=np.inf)
+        np.sqrt(nearest, out=nearest)
+        np.minimum(nearest, scale, out=nearest)
+        for i in range(len(nearest)):
+            total += np.where(i < counts, nearest[i], 0.0)
+
+
 def _pointset_rows(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
-    """Loops over the (few) point slots of both sides, each step a float32 vector
-    operation over every row; padded slots are NaN and drop out through fmin, which ignores NaN."""
+    """Row blocks of POINTSET_BLOCK, each a few float32 vector operations over all point slot pairs."""
     na, nb = np.asarray(a.counts), np.asarray(b.counts)
     n = max(len(na), len(nb))
     na, nb = np.broadcast_to(na, n), np.broadcast_to(nb, n)
-    A, B = a.planes, b.planes
     width_a, width_b = int(na.max(initial=0)), int(nb.max(initial=0))
-    near_b = np.full((width_b, n), np.inf, np.float32)  # each b point's distance to the nearest a point
-    sum_a = np.zeros(n, np.float32)
-    sq, t = np.empty(n, np.float32), np.empty(n, np.float32)
-    for i in range(width_a if width_b else 0):
-        nearest = np.full(n, np.inf, np.float32)  # a point i's distance to the nearest b point
-        for j in range(width_b):
-            np.subtract(B[0, j], A[0, i], out=sq)
-            np.multiply(sq, sq, out=sq)
-            for axis in range(1, A.shape[0]):
-                np.subtract(B[axis, j], A[axis, i], out=t)
-                np.multiply(t, t, out=t)
-                np.add(sq, t, out=sq)
-            np.sqrt(sq, out=sq)
-            np.fmin(nearest, sq, out=nearest)
-            np.fmin(near_b[j], sq, out=near_b[j])
-        np.minimum(nearest, scale, out=nearest)
-        sum_a += np.where(i < na, nearest, 0.0)
-    np.minimum(near_b, scale, out=near_b)
-    sum_b = np.zeros(n, np.float32)
-    for j in range(width_b):
-        sum_b += np.where(j < nb, near_b[j], 0.0)
+    A, B = a.planes[:, :width_a], b.planes[:, :width_b]
+    sum_a, sum_b = np.zeros(n, np.float32), np.zeros(n, np.float32)
+    for lo in range(0, n if width_a and width_b else 0, POINTSET_BLOCK):
+        block = slice(lo, lo + POINTSET_BLOCK)
+        _chamfer_sums(A if A.shape[2] == 1 else A[:, :, block], B if B.shape[2] == 1 else B[:, :, block],
+                      na[block], nb[block], scale, sum_a[block], sum_b[block])
     with np.errstate(invalid="ignore", divide="ignore"):
         d = 0.5 * (sum_a / na + sum_b / nb) / scale
     d = np.where((na == 0) | (nb == 0), 1.0, d)

@@ -5,8 +5,9 @@ cases, then `query(problem, k)`.
 - `KNNRetriever`: equal weights;
 - `RandomRetriever`: k cases uniformly at random.
 
-A query computes each feature's metric once over the whole store (vectorised), sums them with the
-weights and selects the k smallest in linear time, breaking ties at random with the seeded generator.
+A query computes each feature's metric once over the store (vectorised; point sets only on the cases
+that can be among the nearest, `learner.nearest`), sums them with the weights and selects the k
+smallest in linear time, breaking ties at random with the seeded generator.
 The store is live: cases added after `fit` are retrieved at once, with the weights of the last fit.
 A fit builds a new model and swaps it in whole, so a fit in a worker thread never disturbs queries.
 """
@@ -19,6 +20,7 @@ import numpy as np
 
 from learner import metrics
 from learner.columns import CaseStore, make_column
+from learner.nearest import nearest
 from learner.weights import WeightFit, WeightLearner
 
 MAX_ANCHORS = 250            # cases whose neighbourhoods the weight fit regresses on
@@ -206,13 +208,9 @@ class Retriever(abc.ABC):
                          agreement=agreement(model.space, store, rows))
 
     def _select(self, model, qcols, n, k):
-        per_feature = model.space.query_feature_distances(qcols, model.store, slice(0, n))
-        s_all = np.zeros(n)
-        for w, d in zip(model.fit.weights, per_feature):
-            if w:
-                s_all += w * d
-        rows = top_k(s_all, k, self.rng)
-        return rows, np.stack([d[rows] for d in per_feature], axis=1), s_all[rows]
+        rows, s, d = nearest(model.space, qcols, model.store, n, model.fit.weights, k,
+                             lambda scores: top_k(scores, k, self.rng))
+        return rows, d, s
 
 
 class KNNRetriever(Retriever):
