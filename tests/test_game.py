@@ -264,3 +264,14 @@ def test_real_levels_at_rest_after_loading_stay_put(sciencebirds_levels):
         assert len(moved) <= max(1, len(start) // 20), (path, moved)
         assert g.score == 0, path
     assert at_rest >= 18                   # all but the unstable ones
+
+
+def test_real_levels_start_asleep_and_keep_their_pigs_without_a_shot(sciencebirds_levels):
+    """Loading settles a level until every body sleeps: a structure left creeping (slow, not asleep)
+    crushed its own pigs once immortality ended, and kept the solver busy through every shot."""
+    for path in sciencebirds_levels:
+        g = Game(load_level(path))
+        assert all(t.body.is_sleeping for t in g.things()), path
+        pigs = g.pigs_left
+        g.step(10.0)
+        assert (g.pigs_left, g.score) == (pigs, 0), path

@@ -26,9 +26,12 @@ Where the three Science Birds code lines differ, this game chooses (tables in `w
   Between two moving bodies the product rule remains (small bounciness values, little difference).
 - Stepping: fixed 0.02 s, 20 solver iterations (Unity's 100 are not needed by Chipmunk's warm-started
   solver for these stacks), collision slop 0.005 units, sleeping after 0.5 s idle as in Unity.
-- Level start: the world settles, until it is at rest or for at most `SETTLE_SECONDS`, with every
+- Level start: the world settles, until every body sleeps or for at most `SETTLE_SECONDS`, with every
   object immortal (SB-PhyQ's 2-s immortality, extended to the settling itself), so that levels written
   from nominal sizes, or generated structures that sag, do not kill their own pigs before the first shot.
+  Asleep, not merely slow: a structure creeping below `SETTLE_SPEED` stays awake, crushes pigs once the
+  immortality ends (a 109-object generated level lost 6 of its 18 pigs in 10 s without a shot), and
+  costs the solver every step of every shot, where a sleeping one costs nothing until a shot reaches it.
 - Turnover and the end: a shot resolves when every bird of it has come to rest or left the world and
   the world has settled (all bodies asleep or below `SETTLE_SPEED`), or after `SHOT_TIME_CAP`. Win and
   loss are decided then. Objects whose x leaves +-width x 8.75 are destroyed and score (SB-orig).
@@ -65,7 +68,7 @@ ITERATIONS = 20
 COLLISION_SLOP = 0.005
 SLEEP_TIME = 0.5
 IDLE_SPEED = 0.03
-SETTLE_SECONDS = 8.0
+SETTLE_SECONDS = 15.0        # every shared real level sleeps within 11.2 s
 SETTLE_MIN_SECONDS = 1.0     # overlaps are pushed apart by position correction, invisible in velocities
 SETTLE_SPEED = 0.05          # units/s
 SETTLE_SPIN = 0.1            # rad/s
@@ -446,6 +449,9 @@ class _World:
                 self._kill(t, scores=t.kind not in ("bird", "egg"))
         self._flush()
 
+    def asleep(self) -> bool:
+        return all(t.body.is_sleeping for t in self.things.values())
+
     def settled(self) -> bool:
         for t in self.things.values():
             if t.alive and not t.body.is_sleeping:
@@ -599,7 +605,7 @@ class Game:
         min_steps = round(SETTLE_MIN_SECONDS / catalog.DT)
         for i in range(round(SETTLE_SECONDS / catalog.DT)):
             w.step_once()
-            if i >= min_steps and i % CHECK_EVERY == 0 and w.settled():
+            if i >= min_steps and i % CHECK_EVERY == 0 and w.asleep():
                 break
         w._remove_out_of_world()
         w.immortal = False
