@@ -31,9 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _app_speed_sections() -> dict:
-    from app import recorder_speed, speed
+    from app import recorder_speed, speed, speed_classroom
 
-    return {"app": speed.section, "recorder": recorder_speed.section}
+    return {"app": speed.section, "classroom": speed_classroom.section, "recorder": recorder_speed.section}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,25 +19,33 @@ SECTION = "app"
 RUN_SECONDS = 4.0
 
 
-def _client(port: int) -> tuple[object, threading.Thread]:
-    """One websocket client that registers with a camera message and then reads everything sent."""
-    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-                                        max_size=None)
-    ws.send(msgspec.msgpack.encode(vm.ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.0, 0.0, 0.5), fov=1.0, near=0.01, far=100.0,
-        image_height=720, image_width=1280, look_at=(0.0, 0.0, 0.4), up_direction=(0.0, 0.0, 1.0),
-    ).as_serializable_dict()))
+class Browser:
+    """A browser-like websocket client: registers with a camera message (at `camera`, looking at
+    `look_at`), then reads and drops everything the server sends; `send` sends any client message."""
 
-    def drain():
+    def __init__(self, port: int, camera=(1.0, 0.0, 0.5), look_at=(0.0, 0.0, 0.4)):
+        self.camera, self.look_at = tuple(map(float, camera)), tuple(map(float, look_at))
+        self.ws = websockets.sync.client.connect(f"ws://127.0.0.1:{port}", max_size=None,
+                                                 subprotocols=[f"viser-v{viser.__version__}"])
+        self.send(vm.ViewerCameraMessage(
+            wxyz=(1.0, 0.0, 0.0, 0.0), position=self.camera, fov=1.0, near=0.01, far=100.0,
+            image_height=720, image_width=1280, look_at=self.look_at, up_direction=(0.0, 0.0, 1.0)))
+        self.reader = threading.Thread(target=self._drain, daemon=True)
+        self.reader.start()
+
+    def send(self, message) -> None:
+        self.ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
+    def _drain(self) -> None:
         try:
-            for _ in ws:
+            for _ in self.ws:
                 pass
         except websockets.exceptions.ConnectionClosed:
             pass
 
-    t = threading.Thread(target=drain, daemon=True)
-    t.start()
-    return ws, t
+    def close(self) -> None:
+        self.ws.close()
+        self.reader.join(timeout=10)
 
 
 def _wait(cond, timeout: float = 10.0) -> bool:
@@ -64,7 +72,7 @@ def section() -> list[Measurement]:
         ws = Workstation(port=0, library_path=Path(tmp) / "lib.sqlite",
                          settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
         try:
-            client, reader = _client(ws.port)
+            client = Browser(ws.port)
             _wait(lambda: ws.server.get_clients())
             n0, c0, t0 = ws.frames, time.process_time(), time.perf_counter()
             _wait(lambda: time.perf_counter() - t0 >= RUN_SECONDS, RUN_SECONDS + 1)

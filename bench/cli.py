@@ -16,11 +16,13 @@ def register(sub, extra_speed_sections=None) -> None:
     p.add_argument("--json", action="store_true", help="print the results as JSON, and nothing else on stdout")
     p.add_argument("--compare", metavar="FILE", help="print each figure beside the one in FILE (an earlier --json "
                                                      "output) and the ratio now / then")
+    p.add_argument("--seconds", type=float, help="how long the sections that run for a set time run "
+                                                  "(the classroom: 60 s unless given)")
 
     def run_speed(args) -> int:
         extra = extra_speed_sections() if extra_speed_sections else {}
         try:
-            speed.run(args.only, extra, as_json=args.json, compare=args.compare)
+            speed.run(args.only, extra, as_json=args.json, compare=args.compare, seconds=args.seconds)
         except ValueError as e:
             print(f"teachpad bench speed: {e}", file=sys.stderr)
             return 2

@@ -7,6 +7,8 @@ import the app), through `run(extra_sections=...)`.
 from __future__ import annotations
 
 import contextlib
+import functools
+import inspect
 import json
 import math
 import os
@@ -26,8 +28,9 @@ class Measurement:
     name: str
     value: float
     unit: str
-    target: str = ""  # the issue's target, as text, e.g. "<= 2 ms"
+    target: str = ""  # the goal, as text, e.g. "<= 2 ms"
     note: str = ""
+    series: list | None = None  # figures over time, rows of [seconds, value, ...] (JSON only)
 
 
 Section = Callable[[], list[Measurement]]
@@ -130,9 +133,11 @@ def stdout_to_stderr():
 
 
 def run(only: Iterable[str] | None = None, extra_sections: dict[str, Section] | None = None,
-        as_json: bool = False, compare: str | None = None, out=print) -> list[Measurement]:
+        as_json: bool = False, compare: str | None = None, seconds: float | None = None,
+        out=print) -> list[Measurement]:
     """Run the sections named in `only` (default: all) and print their figures, as text (beside the
-    figures of the earlier `--json` output `compare`, with the ratio) or as JSON on stdout alone."""
+    figures of the earlier `--json` output `compare`, with the ratio) or as JSON on stdout alone.
+    `seconds`: how long the sections that run for a set time (they take a `seconds` argument) run."""
     sections = dict(builtin_sections())
     sections.update(extra_sections or {})
     names = list(only) if only else list(sections)
@@ -147,11 +152,11 @@ def run(only: Iterable[str] | None = None, extra_sections: dict[str, Section] | 
         if earlier:
             out(f"compared with {compare}: " + ", ".join(f"{k}={v}" for k, v in earlier["machine"].items()))
     for name in names:
-        if as_json:
-            with stdout_to_stderr():
-                got = sections[name]()
-        else:
-            got = sections[name]()
+        section = sections[name]
+        if seconds is not None and "seconds" in inspect.signature(section).parameters:
+            section = functools.partial(section, seconds=seconds)
+        with stdout_to_stderr() if as_json else contextlib.nullcontext():
+            got = section()
         results.extend(got)
         if not as_json:
             for m in got:
