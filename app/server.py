@@ -14,6 +14,7 @@ from pathlib import Path
 
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
+from app.memory import Releaser
 from app.motion import MotionPlayer
 from app.panel import Panel
 from app.recorder import record_session
@@ -92,6 +93,8 @@ class Workstation:
         self.panel = Panel(self.server, self.session, self.set_view, roots)
         self.scene.screen.on_drag("left")(self._on_drag)
         self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
+        self.releaser = Releaser()   # a browser's buffers go back to the OS once it leaves
+        self.server.on_client_disconnect(lambda client: self.releaser.soon())
         self.udp = None
         if udp_port is not None:
             self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1))
@@ -211,6 +214,7 @@ class Workstation:
         if self.udp is not None:
             self.udp.close()
         self.server.stop()
+        self.releaser.close()
         self.session.close()
         if self.recorder is not None:  # after the session: its last events are delivered first
             self.recorder.close()

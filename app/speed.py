@@ -26,6 +26,7 @@ class Browser:
     def __init__(self, port: int, camera=(1.0, 0.0, 0.5), look_at=(0.0, 0.0, 0.4)):
         self.camera, self.look_at = tuple(map(float, camera)), tuple(map(float, look_at))
         self.ws = websockets.sync.client.connect(f"ws://127.0.0.1:{port}", max_size=None,
+                                                 origin=f"http://127.0.0.1:{port}",   # the page's own
                                                  subprotocols=[f"viser-v{viser.__version__}"])
         self.send(vm.ViewerCameraMessage(
             wxyz=(1.0, 0.0, 0.0, 0.0), position=self.camera, fov=1.0, near=0.01, far=100.0,
@@ -82,7 +83,7 @@ def section() -> list[Measurement]:
             out.append(Measurement(SECTION, "server CPU per frame, 30 Hz, one client (idle level)",
                                    1e3 * cpu / max(frames, 1), "ms", note=f"{frames} frames"))
             out.append(Measurement(SECTION, "server CPU share of one core at 30 Hz", 100 * cpu / wall, "%",
-                                   target="<= 40 %"))
+                                   target="<= 5 %"))
             commits, turns = [], {True: [], False: []}
             c1, t1 = time.process_time(), time.perf_counter()
             for round_ in range(4):
@@ -109,13 +110,13 @@ def section() -> list[Measurement]:
                     ws.session.restart_level()
             cpu, wall = time.process_time() - c1, time.perf_counter() - t1
             out.append(Measurement(SECTION, "server CPU share while playing (shots, Darwin's turns)",
-                                   100 * cpu / wall, "%", target="<= 40 %",
+                                   100 * cpu / wall, "%", target="<= 25 %",
                                    note=f"{wall:.0f} s, learner and physics included"))
             recent = sorted(ws.frame_seconds)
             out.append(Measurement(SECTION, "frame (tick + draw + panel) while playing, median",
                                    1e3 * recent[len(recent) // 2], "ms", note=f"last {len(recent)} frames"))
             out.append(Measurement(SECTION, "frame (tick + draw + panel) while playing, p95",
-                                   1e3 * recent[int(0.95 * (len(recent) - 1))], "ms", target="< 33 ms"))
+                                   1e3 * recent[int(0.95 * (len(recent) - 1))], "ms", target="<= 10 ms"))
             out.append(Measurement(SECTION, f"teacher release -> case committed (median of {len(commits)})",
                                    1e3 * sorted(commits)[len(commits) // 2], "ms", target="<= 20 ms"))
             if turns[True]:

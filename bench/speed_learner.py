@@ -77,7 +77,7 @@ def _timed(name: str, fn, repeats: int, scale: float, unit: str, target: str = "
 
 def _retrieval(spec, sizes=(1_000, 10_000, 100_000)) -> list[Measurement]:
     out = []
-    targets = {10_000: "<= 2 ms", 100_000: "<= 20 ms"}
+    targets = {(1, 10_000): "<= 2 ms", (1, 100_000): "<= 20 ms", (4, 10_000): "<= 1 ms", (4, 100_000): "<= 8 ms"}
     rng = np.random.default_rng(99)
     queries = [synthetic_case(rng)[0] for _ in range(20)]
     for n in sizes:
@@ -85,9 +85,9 @@ def _retrieval(spec, sizes=(1_000, 10_000, 100_000)) -> list[Measurement]:
         knn = KNNRetriever(spec, k=1).fit(store)
         it = iter(queries * 100)
         out += _timed(f"retrieval k=1, default spec, {n} cases", lambda: knn.query(next(it)), 15, 1e3, "ms",
-                      targets.get(n, ""), "median of 15 queries", warmup=2)
+                      targets.get((1, n), ""), "median of 15 queries", warmup=2)
         out += _timed(f"retrieval k=4, default spec, {n} cases", lambda: knn.query(next(it), 4), 15, 1e3, "ms",
-                      warmup=2)
+                      targets.get((4, n), ""), "median of 15 queries", warmup=2)
     return out
 
 

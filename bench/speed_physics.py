@@ -19,6 +19,7 @@ SECTION = "physics"
 REPO = Path(__file__).resolve().parent.parent
 SHOTS = [(a, p) for a in (8.0, 20.0, 32.0, 45.0, 60.0) for p in (0.75, 1.0)]   # spread over the level
 TARGET = ">= 100x"
+HEAVY_TARGET = ">= 200x"   # the heaviest shared level
 
 
 def shared_levels_dir() -> Path | None:
@@ -64,15 +65,15 @@ def section() -> list[Measurement]:
     out: list[Measurement] = []
     heavy = heaviest_shared_level()
     if heavy is None:
-        out.append(Measurement(SECTION, "shot to rest, heaviest shared level", float("nan"), "x", TARGET,
+        out.append(Measurement(SECTION, "shot to rest, heaviest shared level", float("nan"), "x", HEAVY_TARGET,
                                "skipped: ../shared (real level files) is not beside this checkout"))
     else:
         label = f"{heavy.name}, {len(heavy.objects())} objects"
         wall, cpu = shot_ratios(heavy)
         out.append(Measurement(SECTION, f"shot to rest, heaviest shared ({label}) median", statistics.median(wall),
-                               "x", TARGET, f"wall clock; min {min(wall):.0f}x over {len(wall)} shots; {_load_note()}"))
+                               "x", HEAVY_TARGET, f"wall clock; min {min(wall):.0f}x over {len(wall)} shots; {_load_note()}"))
         out.append(Measurement(SECTION, f"shot to rest, heaviest shared ({heavy.name}) median, CPU time",
-                               statistics.median(cpu), "x", TARGET, f"min {min(cpu):.0f}x"))
+                               statistics.median(cpu), "x", HEAVY_TARGET, f"min {min(cpu):.0f}x"))
         out.append(Measurement(SECTION, f"load + settle ({heavy.name})", median_seconds(lambda: Game(heavy), 5) * 1e3,
                                "ms"))
         game = Game(heavy)
