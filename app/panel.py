@@ -21,9 +21,14 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
+from app import input_guard as check
+from app.input_guard import InputGuard
+from app.page_files import PageFiles
 from app.session import MODE_LABELS, MODES, Session
 
 CASE_ROWS = 25
+K_MAX = 20             # the most cases a retrieval may combine, as the page offers it
+MAX_PATH_CHARS = 4096
 PLOT_SIZE = (4.2, 2.6)
 MAX_SPEC_BYTES = 1_000_000
 # viser draws a multiline text as at most 6 wrapped lines; the spec editor is the panel's only one, and
@@ -36,26 +41,45 @@ SPEC_EDITOR_CSS = """<style>
 </style>"""
 
 
-def allowed_path(text: str, roots: list[Path], suffix: str) -> Path:
-    """A file path typed into the panel, accepted only inside one of `roots` and with `suffix`: a
-    browser (possibly another machine's, with --host) must not read or write anywhere else."""
-    if not text.strip():
-        raise ValueError("give a file path")
-    path = Path(text.strip()).expanduser()
-    resolved = path.resolve()
-    if resolved.suffix.lower() != suffix:
-        raise ValueError(f"{text}: must be a {suffix} file")
-    if not any(resolved.is_relative_to(r.resolve()) for r in roots):
-        raise ValueError(f"{text}: outside the folders the workstation may use ({', '.join(map(str, roots))})")
-    return resolved
+class Confirm:
+    """A question with a yes and a no button, shown while one action waits for its answer. A yes with
+    nothing asked (a page can click a hidden button) does nothing."""
+
+    def __init__(self, gui, yes: str, no: str):
+        self.question = gui.add_markdown("", visible=False)
+        self.yes = gui.add_button(yes, color="red", visible=False)
+        self.no = gui.add_button(no, visible=False)
+        self._action = None
+        self.yes.on_click(lambda e: self._answer(True))
+        self.no.on_click(lambda e: self._answer(False))
+
+    def ask(self, question: str, action, yes: str | None = None, no: str | None = None) -> None:
+        self._action = action
+        self.question.content = question
+        if yes:
+            self.yes.label = yes
+        if no:
+            self.no.label = no
+        self._show(True)
+
+    def _answer(self, yes: bool) -> None:
+        action, self._action = self._action, None
+        self._show(False)
+        if yes and action is not None:
+            action()
+
+    def _show(self, visible: bool) -> None:
+        self.question.visible = self.yes.visible = self.no.visible = visible
 
 
 class Panel:
-    def __init__(self, server: viser.ViserServer, session: Session, on_tablet_view, file_roots: list[Path]):
-        """`file_roots`: the folders whose files the panel may load, save, open or export."""
+    def __init__(self, server: viser.ViserServer, session: Session, on_tablet_view, files: PageFiles):
+        """`files`: the folders whose files the panel may load, save, open or export, and how their
+        paths are shown."""
         self.server = server
         self.session = session
-        self.file_roots = list(file_roots)
+        self.files = files
+        self.guard = InputGuard(server, self._refused)
         self._seen_revision = -1
         self._plot_key = None
         self._plot_lock = threading.Lock()
@@ -76,22 +100,27 @@ class Panel:
     # ---- tabs ---------------------------------------------------------------------------------
     def _play_tab(self, gui, on_tablet_view) -> None:
         s = self.session
-        self.mode = gui.add_dropdown("Mode", tuple(MODE_LABELS[m] for m in MODES), initial_value=MODE_LABELS[s.mode])
-        self.mode.on_update(self._safely("mode", lambda: s.set_mode(
-            MODES[list(MODE_LABELS.values()).index(self.mode.value)])))
-        self.level = gui.add_dropdown("Level", self._level_names(), initial_value=self._level_names()[s.level_index])
+        labels = tuple(MODE_LABELS[m] for m in MODES)
+        self.mode = self._input(gui.add_dropdown("Mode", labels, initial_value=MODE_LABELS[s.mode]),
+                                check.choice(labels), "mode")
+        self.mode.on_update(self._safely("mode", lambda: s.set_mode(MODES[labels.index(self.mode.value)])))
+        self.level = self._input(gui.add_dropdown("Level", self._level_names(),
+                                                  initial_value=self._level_names()[s.level_index]),
+                                 check.choice(self._level_names), "level")
         self.level.on_update(self._safely("level", self._choose_level))
         gui.add_button("Restart level").on_click(lambda e: s.restart_level())
         gui.add_button("Next level").on_click(lambda e: s.next_level())
         gui.add_button("Darwin, your turn").on_click(lambda e: s.start_darwin_turn())
         gui.add_button("Tablet view").on_click(lambda e: on_tablet_view(e.client))
         gui.add_button("Teacher view").on_click(lambda e: on_tablet_view(e.client, teacher=True))
-        self.turn_after = gui.add_checkbox("Darwin plays after each demonstration", s.settings.turn_after_demo)
+        self.turn_after = self._input(gui.add_checkbox("Darwin plays after each demonstration",
+                                                       s.settings.turn_after_demo), check.flag)
         self.turn_after.on_update(lambda e: setattr(s.settings, "turn_after_demo", self.turn_after.value))
-        self.ask_help = gui.add_checkbox("Ask for help when unsure", s.settings.ask_for_help)
+        self.ask_help = self._input(gui.add_checkbox("Ask for help when unsure", s.settings.ask_for_help), check.flag)
         self.ask_help.on_update(lambda e: setattr(s.settings, "ask_for_help", self.ask_help.value))
-        self.help_threshold = gui.add_slider("Unsure above predicted error", 0.0, 1.0, 0.01,
-                                             s.settings.help_threshold)
+        self.help_threshold = self._input(gui.add_slider("Unsure above predicted error", 0.0, 1.0, 0.01,
+                                                         s.settings.help_threshold),
+                                          check.number(0.0, 1.0), "help threshold")
         self.help_threshold.on_update(lambda e: setattr(s.settings, "help_threshold", self.help_threshold.value))
         self.conversation = gui.add_markdown("")
 
@@ -99,12 +128,14 @@ class Panel:
         from learner.spec import REUSE_METHODS, STRATEGIES
 
         s = self.session
-        self.strategy = gui.add_dropdown("Strategy", STRATEGIES, initial_value=s.learner.strategy,
-                                         hint="adaptive = Robot A, knn = Robot B, random = Robot C")
+        self.strategy = self._input(gui.add_dropdown("Strategy", STRATEGIES, initial_value=s.learner.strategy,
+                                                     hint="adaptive = Robot A, knn = Robot B, random = Robot C"),
+                                    check.choice(STRATEGIES), "strategy")
         self.strategy.on_update(self._safely("strategy", lambda: s.set_learner(strategy=self.strategy.value)))
-        self.k = gui.add_number("k", s.learner.k, min=1, max=20, step=1)
-        self.k.on_update(self._safely("k", lambda: s.set_learner(k=_whole(self.k.value))))
-        self.reuse = gui.add_dropdown("Reuse", REUSE_METHODS, initial_value=s.learner.spec.reuse)
+        self.k = self._input(gui.add_number("k", s.learner.k, min=1, max=K_MAX, step=1), check.whole(1, K_MAX), "k")
+        self.k.on_update(self._safely("k", lambda: s.set_learner(k=self.k.value)))
+        self.reuse = self._input(gui.add_dropdown("Reuse", REUSE_METHODS, initial_value=s.learner.spec.reuse),
+                                 check.choice(REUSE_METHODS), "reuse")
         self.reuse.on_update(lambda e: self._set_reuse(self.reuse.value))
         self.weights_plot = gui.add_image(_blank(), label="Learned weights (Fig. 7)", format="png")
         self.retrieval_plot = gui.add_image(_blank(), label="Last retrieval (Fig. 8)", format="png")
@@ -114,29 +145,41 @@ class Panel:
     def _spec_tab(self, gui) -> None:
         s = self.session
         gui.add_html(SPEC_EDITOR_CSS)
-        self.spec_text = gui.add_text("Feature spec", s.spec_text, multiline=True)
+        self.spec_text = self._input(gui.add_text("Feature spec", s.spec_text, multiline=True),
+                                     check.text(MAX_SPEC_BYTES), "spec")
         gui.add_button("Check").on_click(lambda e: self._check())
         gui.add_button("Apply").on_click(lambda e: self._apply())
         self.spec_status = gui.add_markdown("")
-        self.spec_path = gui.add_text("Spec file", "")
+        self.spec_path = self._input(gui.add_text("Spec file", ""), check.text(MAX_PATH_CHARS), "spec file")
         gui.add_button("Load spec").on_click(lambda e: self._load_spec())
         gui.add_button("Save spec").on_click(lambda e: self._save_spec())
+        self.spec_confirm = Confirm(gui, "Overwrite", "Keep the file")
 
     def _library_tab(self, gui) -> None:
         s = self.session
         self.library_info = gui.add_markdown("")
-        self.library_path = gui.add_text("Library file", str(s.learner.library.path))
+        path = Path(s.learner.library.path)
+        self.library_path = self._input(gui.add_text("Library file", self.files.shown(path)),
+                                        check.text(MAX_PATH_CHARS), "library file")
         gui.add_button("New library").on_click(lambda e: self._library("new", self.library_path.value, ".sqlite"))
         gui.add_button("Open library").on_click(lambda e: self._library("open", self.library_path.value, ".sqlite"))
-        self.export_path = gui.add_text("CSV file", str(Path(s.learner.library.path).with_suffix(".csv")))
+        self.export_path = self._input(gui.add_text("CSV file", self.files.shown(path.with_suffix(".csv"))),
+                                       check.text(MAX_PATH_CHARS), "CSV file")
         gui.add_button("Export CSV").on_click(lambda e: self._library("export", self.export_path.value, ".csv"))
-        gui.add_button("Clear library").on_click(lambda e: self._confirm_clear(True))
-        self.clear_yes = gui.add_button("Yes, delete every case", color="red", visible=False)
-        self.clear_yes.on_click(lambda e: (self._confirm_clear(False), s.library_action("clear")))
-        self.clear_no = gui.add_button("Keep the cases", visible=False)
-        self.clear_no.on_click(lambda e: self._confirm_clear(False))
+        gui.add_button("Clear library").on_click(lambda e: self.library_confirm.ask(
+            "**Delete every case of this library?**", lambda: s.library_action("clear"),
+            "Yes, delete every case", "Keep the cases"))
+        self.library_confirm = Confirm(gui, "Yes, delete every case", "Keep the cases")
 
     # ---- actions ------------------------------------------------------------------------------
+    def _input(self, handle, validate, what: str | None = None):
+        """`handle`, whose every value from a page is checked with `validate` first (app.input_guard)."""
+        return self.guard.expect(handle, validate, what)
+
+    def _refused(self, what: str, message: str) -> None:
+        self.session.last_error = f"{what}: refused {message}"
+        self.session.revision += 1
+
     def _safely(self, what: str, action):
         """A GUI callback whose bad input (a browser can send any value) is shown, not raised."""
         def callback(_event) -> None:
@@ -162,7 +205,8 @@ class Panel:
     def _apply(self) -> None:
         def done(error):
             self.spec_status.content = (
-                f"**Not applied:** {html.escape(str(error))}\n\nThe active spec was left in place." if error
+                f"**Not applied:** {html.escape(self.files.redact(str(error)))}\n\nThe active spec was left in place."
+                if error
                 else f"**Applied.** {self.session.learner.library.count(None)} cases re-encoded, weights retrained.")
 
         errors = self.session.apply_spec(self.spec_text.value, on_done=done)
@@ -172,42 +216,56 @@ class Panel:
             self.spec_status.content = "Applying: re-encoding the library and retraining..."
 
     def _set_reuse(self, method: str) -> None:
-        text = re.sub(r'(<reuse\s+method=")[^"]*(")', rf"\g<1>{method}\g<2>", self.session.spec_text, count=1)
+        text = re.sub(r'(<reuse\s+method=")[^"]*(")', lambda m: m.group(1) + method + m.group(2),
+                      self.session.spec_text, count=1)
         if text != self.session.spec_text:
             self.spec_text.value = text
             self._apply()
 
     def _library(self, action: str, text: str, suffix: str) -> None:
         try:
-            path = allowed_path(text, self.file_roots, suffix)
+            path = self.files.resolve(text, suffix)
         except ValueError as e:
             self.session.last_error = f"library {action}: {e}"
             self.session.revision += 1
             return
-        self.session.library_action(action, str(path))
+        run = lambda: self.session.library_action(action, str(path))  # noqa: E731
+        if action == "export" and path.exists():
+            return self.library_confirm.ask(f"**{html.escape(self.files.shown(path))} exists.** Overwrite it?",
+                                            run, "Overwrite", "Keep the file")
+        run()
 
     def _load_spec(self) -> None:
         try:
-            path = allowed_path(self.spec_path.value, self.file_roots, ".xml")
+            path = self.files.resolve(self.spec_path.value, ".xml")
             if path.stat().st_size > MAX_SPEC_BYTES:
-                raise ValueError(f"{path}: larger than {MAX_SPEC_BYTES} bytes")
+                raise ValueError(f"{self.files.shown(path)}: larger than {MAX_SPEC_BYTES} bytes")
             self.spec_text.value = path.read_text(encoding="utf-8")
         except (OSError, ValueError) as e:  # UnicodeDecodeError is a ValueError
-            self.spec_status.content = f"**Cannot load:** {html.escape(str(e))}"
+            self.spec_status.content = f"**Cannot load:** {html.escape(self.files.redact(str(e)))}"
             return
         self._check()
 
     def _save_spec(self) -> None:
+        """Save the editor's text; over an existing file only once the page said yes."""
         try:
-            path = allowed_path(self.spec_path.value, self.file_roots, ".xml")
-            path.write_text(self.spec_text.value, encoding="utf-8")
-            self.spec_status.content = f"Saved to `{html.escape(str(path))}`."
-        except (OSError, ValueError) as e:
+            path = self.files.resolve(self.spec_path.value, ".xml")
+        except ValueError as e:
             self.spec_status.content = f"**Cannot save:** {html.escape(str(e))}"
+            return
+        text = self.spec_text.value
+        if path.exists():
+            self.spec_confirm.ask(f"**{html.escape(self.files.shown(path))} exists.** Overwrite it?",
+                                  lambda: self._write_spec(path, text))
+        else:
+            self._write_spec(path, text)
 
-    def _confirm_clear(self, asking: bool) -> None:
-        self.clear_yes.visible = asking
-        self.clear_no.visible = asking
+    def _write_spec(self, path: Path, text: str) -> None:
+        try:
+            path.write_text(text, encoding="utf-8")
+            self.spec_status.content = f"Saved to `{html.escape(self.files.shown(path))}`."
+        except OSError as e:
+            self.spec_status.content = f"**Cannot save:** {html.escape(self.files.redact(str(e)))}"
 
     # ---- refresh ------------------------------------------------------------------------------
     def refresh(self) -> None:
@@ -221,10 +279,11 @@ class Panel:
             convo = list(s.history.conversation[-8:])
             status = s.status()
             busy, error = s.busy, s.last_error
+        shown = self.files.redact   # messages may name files: never the server's absolute paths
         self.status.content = f"**{html.escape(status)}**" + (f" - {busy}" if busy else "") + (
-            f"\n\n<span style='color:#b00'>{html.escape(error)}</span>" if error else "")
+            f"\n\n<span style='color:#b00'>{html.escape(shown(error))}</span>" if error else "")
         self.conversation.content = "**Conversation** (newest first)\n\n" + ("\n\n".join(
-            conversation_line(who, text) for _, who, text in convo[::-1]) or "_Nothing said yet._")
+            conversation_line(who, shown(text)) for _, who, text in convo[::-1]) or "_Nothing said yet._")
         if self.level.options != self._level_names():
             self.level.options = self._level_names()
         if self.level.value != self._level_names()[s.level_index]:
@@ -246,7 +305,7 @@ class Panel:
             lib = learner.library
             cases = lib.cases("demonstration")
             scores = {c.id: c.outcome.log_score for c in cases if c.outcome is not None}
-            info = (f"`{html.escape(str(lib.path))}`: **{len(cases)}** demonstrations, "
+            info = (f"`{html.escape(self.files.shown(lib.path))}`: **{len(cases)}** demonstrations, "
                     f"**{lib.count('trial')}** trials")
             with self._plot_lock:
                 images = (weights_png(weights), retrieval_png(retrieval, retrieval_all, scores), growth_png(*growth))
@@ -267,12 +326,6 @@ def conversation_line(who: str, text: str) -> str:
     if who in ("tablet", "learner"):
         return f"<span style='color:#666'><i>{html.escape(text)}</i></span>"
     return f"**{html.escape(who)}:** {html.escape(text)}"
-
-
-def _whole(value) -> int:
-    if float(value) != int(value):
-        raise ValueError(f"k must be a whole number, got {value!r}")
-    return int(value)
 
 
 def _errors_md(errors: list[str]) -> str:

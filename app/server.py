@@ -15,6 +15,7 @@ from pathlib import Path
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
 from app.motion import MotionPlayer
+from app.page_files import PageFiles
 from app.panel import Panel
 from app.recorder import record_session
 from app.scene import Scene
@@ -60,11 +61,11 @@ class Workstation:
                  spec_path: Path | None = None, library_path: Path = DEFAULT_LIBRARY,
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
-                 time_scale: float = 1.0, logs_dir: Path | None = None, file_roots: list[Path] | None = None,
+                 time_scale: float = 1.0, logs_dir: Path | None = None, working_folder: Path | None = None,
                  token=AUTO_TOKEN):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
-        `logs_dir`: record the session there (app.recorder), None: no recording; `file_roots`: the
-        folders the panel may read and write (default: the working folder and the library's);
+        `logs_dir`: record the session there (app.recorder), None: no recording; the panel may
+        read and write files in `working_folder` (default: the current one) and the library's folder;
         `token`: the secret every client must hold (a string), None for none; by default one is made
         when `host` is not loopback."""
         from learner.core import Learner
@@ -88,8 +89,8 @@ class Workstation:
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
-        roots = file_roots or [Path.cwd(), Path(library_path).resolve().parent]
-        self.panel = Panel(self.server, self.session, self.set_view, roots)
+        files = PageFiles(working_folder or Path.cwd(), Path(library_path).resolve().parent)
+        self.panel = Panel(self.server, self.session, self.set_view, files)
         self.scene.screen.on_drag("left")(self._on_drag)
         self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
         self.udp = None

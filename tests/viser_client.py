@@ -119,7 +119,10 @@ class ViserTestClient:
     def _apply(self, m: dict) -> None:
         kind = m.get("type", "")
         if "uuid" in m and kind.startswith("Gui") and "props" in m:
-            self.gui[m["uuid"]] = {"type": kind, "props": dict(m["props"])}
+            props = dict(m["props"])
+            if "value" in m:   # an input's initial value travels beside its props
+                props["value"] = m["value"]
+            self.gui[m["uuid"]] = {"type": kind, "props": props}
         elif kind == "GuiUpdateMessage" and m["uuid"] in self.gui:
             self.gui[m["uuid"]]["props"].update(m["updates"])
         elif kind == "GuiRemoveMessage":
