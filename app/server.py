@@ -11,6 +11,8 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
+
 
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
@@ -119,17 +121,24 @@ class Workstation:
 
     # ---- input ----------------------------------------------------------------------------------
     async def _on_drag(self, event) -> None:
-        """A drag on the screen glass, from mouse or finger. `async` so phases arrive in order."""
+        """A drag on the screen glass, from mouse or finger. `async` so phases arrive in order. A page
+        may send any numbers: a point that is not finite (or a ray that misses the glass) does not
+        move the drag, and a release there ends it where it was last seen."""
         pose = self.scene.pose
+        finite = np.all(np.isfinite([*event.start_position, *event.end_position, *event.client.camera.position]))
         if event.phase == "start":
-            self.session.teacher_drag_start(tablet_space.world_to_px(pose, event.start_position))
+            if finite:
+                self.session.teacher_drag_start(tablet_space.world_to_px(pose, event.start_position))
             return
-        px = tablet_space.ray_to_px(pose, event.client.camera.position, event.end_position)
-        if px is None:
-            return
+        px = tablet_space.ray_to_px(pose, event.client.camera.position, event.end_position) if finite else None
         if event.phase == "update":
-            self.session.teacher_drag_move(px)
-        else:
+            if px is not None:
+                self.session.teacher_drag_move(px)
+            return
+        drag = self.session.drag
+        if px is None and drag is not None:
+            px = drag.now_px
+        if px is not None:
             self.session.teacher_drag_end(px)
 
     def set_view(self, client, teacher: bool = False) -> None:

@@ -13,6 +13,7 @@ import pytest
 import viser._messages as vm
 
 from app import input_guard as check
+from app import tablet_space
 from app.page_files import LIBRARY_MARK, PageFiles
 from app.server import Workstation
 from app.session import Settings
@@ -181,3 +182,16 @@ def test_checks(checker, good, bad):
 def _touch(session) -> str:
     result, _ = session.tablet.touch(session.tablet.screen.bird_px(), (10.0, 400.0), 0.0, 0.4, "teacher")
     return result.packet
+
+
+def test_a_drag_with_non_finite_points_is_ignored(station):
+    ws, s = station, station.session
+    with ViserTestClient(ws.port) as client:
+        client.wait_for(lambda: ws.server.get_clients(), what="the client registered")
+        bird = tablet_space.px_to_world(ws.scene.pose, s.tablet.screen.bird_px(), 0.0004)
+        client.drag("/tablet/screen", [bird, (math.nan, 0.0, 0.0), (math.nan, math.inf, 0.0)])
+        before = dict(client.camera)
+        client.click("Tablet view")              # a later message: the drag has been handled by then
+        client.wait_for(lambda: client.camera != before, what="the tablet view")
+    assert s.drag is None and not s.last_error      # released where it was last seen: the bird, no shot
+    assert not s.learner.library.count("demonstration")
