@@ -29,6 +29,7 @@ from app.session import MODE_LABELS, MODES, Session
 CASE_ROWS = 25
 K_MAX = 20             # the most cases a retrieval may combine, as the page offers it
 MAX_PATH_CHARS = 4096
+LINK_COUNTERS = ("sent", "received", "foreign", "unsigned", "malformed", "oversized", "rejected")
 PLOT_SIZE = (4.2, 2.6)
 MAX_SPEC_BYTES = 1_000_000
 # viser draws a multiline text as at most 6 wrapped lines; the spec editor is the panel's only one, and
@@ -123,6 +124,7 @@ class Panel:
                                           check.number(0.0, 1.0), "help threshold")
         self.help_threshold.on_update(lambda e: setattr(s.settings, "help_threshold", self.help_threshold.value))
         self.conversation = gui.add_markdown("")
+        self.link = gui.add_markdown("", visible=False)
 
     def _learner_tab(self, gui) -> None:
         from learner.spec import REUSE_METHODS, STRATEGIES
@@ -266,6 +268,14 @@ class Panel:
             self.spec_status.content = f"Saved to `{html.escape(self.files.shown(path))}`."
         except OSError as e:
             self.spec_status.content = f"**Cannot save:** {html.escape(self.files.redact(str(e)))}"
+
+    def show_link(self, counters: dict) -> None:
+        """The UDP link's counters (app.udp.LinkCounters.snapshot)."""
+        shown = ", ".join(f"{name} {counters[name]}" for name in LINK_COUNTERS)
+        last = counters.get("last_error")
+        self.link.content = f"**UDP link**: {shown}" + (
+            f"\n\n<span style='color:#666'>last refused: {html.escape(last)}</span>" if last else "")
+        self.link.visible = True
 
     # ---- refresh ------------------------------------------------------------------------------
     def refresh(self) -> None:

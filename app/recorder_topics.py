@@ -179,6 +179,10 @@ _TOPICS = [
                        "data": {"type": "string", "contentEncoding": "base64"}},
         "required": ["url", "format", "data"]},
         False, "the URDF once at start (base64), for Foxglove's 3D panel"),
+    Topic("/link/udp", _own("UdpLink", "The UDP link's counters (app.udp), when they change.", {
+        **{name: _INT for name in ("sent", "received", "foreign", "unsigned", "malformed", "oversized",
+                                   "rejected")}, "last_error": _STR}, ["sent", "received", "foreign"]),
+        False, "the UDP link's counters: datagrams sent, taken, and dropped by reason, at most 1 Hz"),
 ]
 
 TOPICS: dict[str, Topic] = {t.name: t for t in _TOPICS}

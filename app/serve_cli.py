@@ -33,7 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strategy", choices=("adaptive", "knn", "random"), help="retrieval strategy")
     p.add_argument("-k", type=int, help="cases retrieved")
     p.add_argument("--udp", type=int, metavar="PORT", help="also exchange packets as UDP datagrams on PORT")
-    p.add_argument("--udp-peer", metavar="HOST:PORT", help="where UDP packets go (default 127.0.0.1:PORT+1)")
+    p.add_argument("--udp-peer", metavar="HOST:PORT", help="where UDP packets go and the only sender heard "
+                   "(default 127.0.0.1:PORT+1)")
+    p.add_argument("--udp-sign", action="store_true",
+                   help="sign every datagram with HMAC-SHA256 of the token and take only signed ones")
     p.add_argument("--logs", type=Path, default=DEFAULT_LOGS, help="where session recordings go (default logs/)")
     p.add_argument("--no-record", action="store_true", help="do not record the session")
     token = p.add_mutually_exclusive_group()
@@ -58,7 +61,8 @@ def serve(args) -> int:
             raise ValueError(f"--token: at least {MIN_TOKEN_CHARS} characters")
         token = None if args.no_token else AUTO_TOKEN if args.token is None else args.token
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
-                         args.udp, peer, logs_dir=None if args.no_record else args.logs, token=token)
+                         args.udp, peer, logs_dir=None if args.no_record else args.logs, token=token,
+                         udp_sign=args.udp_sign)
     except (ValueError, OSError) as e:  # bad arguments, an unreadable file, a port in use
         print(f"teachpad serve: {e}")
         return 2

@@ -30,6 +30,7 @@ PANEL_FREE_SHARE = 0.6   # of a landscape view's width left of the "large" contr
 LANDSCAPE_ASPECT = 1.2   # narrower views (phones upright) get the panel as a bottom sheet
 log = logging.getLogger(__name__)
 TASK = "slingshot"
+LINK_REPORT_S = 1.0     # the UDP link's counters reach the panel and the recording at most this often
 AUTO_TOKEN = object()   # a token of its own when listening beyond loopback, none on loopback
 
 
@@ -64,12 +65,13 @@ class Workstation:
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
                  time_scale: float = 1.0, logs_dir: Path | None = None, working_folder: Path | None = None,
-                 token=AUTO_TOKEN):
+                 token=AUTO_TOKEN, udp_sign: bool = False):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
         `logs_dir`: record the session there (app.recorder), None: no recording; the panel may
         read and write files in `working_folder` (default: the current one) and the library's folder;
         `token`: the secret every client must hold (a string), None for none; by default one is made
-        when `host` is not loopback."""
+        when `host` is not loopback; `udp_sign`: the UDP link signs its datagrams with the token and
+        takes only signed ones (app.udp)."""
         from learner.core import Learner
         from learner.library import CaseLibrary
         from learner.spec import parse_spec
@@ -86,18 +88,23 @@ class Workstation:
         self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
         if token is AUTO_TOKEN:
             token = None if is_loopback(host) else new_token()
+        if udp_sign and token is None:
+            raise ValueError("--udp-sign: the datagrams are signed with the token; give one with --token")
         self.access = Access(token, loopback_only=is_loopback(host))
         self.server = guarded_server(self.access, host, port)
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
+        self.udp = None
+        if udp_port is not None:
+            self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1),
+                            token.encode() if udp_sign else None)
+        self._link_shown: dict | None = None
+        self._link_at = 0.0
         files = PageFiles(working_folder or Path.cwd(), Path(library_path).resolve().parent)
         self.panel = Panel(self.server, self.session, self.set_view, files)
         self.scene.screen.on_drag("left")(self._on_drag)
         self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
-        self.udp = None
-        if udp_port is not None:
-            self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1))
         self.time_scale = time_scale
         self.frames = 0
         self.frame_seconds: list[float] = []   # caller-thread time per frame, newest last (bounded)
@@ -162,10 +169,10 @@ class Workstation:
         visible = PANEL_FREE_SHARE if aspect >= LANDSCAPE_ASPECT else 1.0
         return tablet_space.camera_square_onto(self.scene.pose, cam.fov, aspect, visible)
 
-    def _start_udp(self, host: str, port: int, peer: tuple[str, int]) -> None:
+    def _start_udp(self, host: str, port: int, peer: tuple[str, int], key: bytes | None) -> None:
         from web_tablet.packets import parse_touch_packet
 
-        self.udp = UdpLink(port, peer, parse_touch_packet, self.session.remote_touch, host=host)
+        self.udp = UdpLink(port, peer, parse_touch_packet, self.session.remote_touch, host=host, key=key)
         wanted = {"/tablet/state", "/tablet/touch", "/tablet/shot_result"}
 
         def forward(topic: str, payload: dict) -> None:
@@ -173,6 +180,19 @@ class Workstation:
                 self.udp.send(payload["xml"])
 
         self.session.subscribe(forward)
+
+    def _report_link(self) -> None:
+        """The UDP link's counters, when they changed (at most once a second): to the panel, and
+        published (so recorded) as `/link/udp`."""
+        now = time.monotonic()
+        if self.udp is None or now - self._link_at < LINK_REPORT_S:
+            return
+        self._link_at = now
+        counters = self.udp.counters.snapshot()
+        if counters != self._link_shown:
+            self._link_shown = counters
+            self.panel.show_link(counters)
+            self.session.publish("/link/udp", counters)
 
     # ---- the loop -------------------------------------------------------------------------------
     def frame(self, dt: float) -> None:
@@ -186,6 +206,7 @@ class Workstation:
         with self.server.atomic():
             self.scene.draw(view)
         self.panel.refresh()
+        self._report_link()
         self.frames += 1
         self.frame_seconds.append(time.perf_counter() - t0)
         del self.frame_seconds[:-300]

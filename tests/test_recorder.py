@@ -67,6 +67,8 @@ def example_payloads() -> dict[str, dict]:
         "/robot_description": robot_description(URDF_PATH.read_bytes()),
         "/robot/model": robot_model(URDF_PATH.read_bytes(), t),
         "/scene/room": room_model(default_scene(), t),
+        "/link/udp": {"sent": 120, "received": 3, "foreign": 1, "unsigned": 0, "malformed": 2, "oversized": 0,
+                      "rejected": 1, "last_error": "datagram from 10.0.0.9:5000: not the peer 10.0.0.2"},
     }
 
 
