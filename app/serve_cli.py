@@ -63,9 +63,10 @@ def serve(args) -> int:
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
                          args.udp, peer, logs_dir=None if args.no_record else args.logs, token=token,
                          udp_sign=args.udp_sign)
-    except (ValueError, OSError) as e:  # bad arguments, an unreadable file, a port in use
-        print(f"teachpad serve: {e}")
+    except (ValueError, OSError) as e:  # bad arguments, an unreadable or damaged file, a port in use
+        print(f"teachpad serve: {one_line(e)}")
         return 2
+    print(f"teachpad: feature spec: {ws.spec_origin}", flush=True)
     ws.start()
     if ws.recorder is not None:  # SIGTERM finishes the recording; Ctrl-C goes through ws.stop()
         from app.recorder import install_shutdown
@@ -80,6 +81,12 @@ def serve(args) -> int:
     finally:
         ws.stop()
     return 0
+
+
+def one_line(e: Exception) -> str:
+    """An error as one line: its first (a spec lists every problem, one a line) and how many more."""
+    lines = [line for line in str(e).splitlines() if line.strip()] or [type(e).__name__]
+    return lines[0] + (f" (and {len(lines) - 1} more)" if len(lines) > 1 else "")
 
 
 def announce(ws, host: str) -> None:

@@ -40,6 +40,38 @@ def default_spec_path() -> Path:
     return Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
 
 
+def read_spec(path: Path):
+    """A spec file: parsed (its errors name FILE:LINE:COL) and its text as written."""
+    from learner.spec import load_spec
+
+    spec = load_spec(path)
+    try:
+        return spec, path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError:   # another encoding its XML declaration names: keep the parsed spec
+        return spec, spec.to_xml()
+
+
+def active_spec(library, given, given_path: Path | None):
+    """(spec, text, where it came from) for a session on `library`: the library's own active spec
+    unless `--spec` gave one (`given`: (spec, text)), which then replaces it, re-encoding every case
+    from its stored packets; a new library takes the bundled spec."""
+    if given is None and library.spec is not None:
+        _, applied, _ = library.spec_history()[-1]
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(applied))
+        return library.spec, library.spec_text, f"the library's active spec (applied {when}, {library.count()} cases)"
+    spec, text = given or read_spec(default_spec_path())
+    name = given_path if given is not None else "the bundled default spec"
+    if library.spec is None:
+        origin = f"{name} (the library had none)"
+    elif library.spec == spec:
+        origin = f"{name} (the same as the library's)"
+    else:
+        origin = f"{name}, replacing the library's spec ({library.count()} cases re-encoded)"
+    if library.spec != spec:
+        library.reencode(spec, text=text)
+    return spec, text, origin
+
+
 def level_paths(given: list[str] | None) -> list[Path]:
     """The bundled levels, then every level file (or folder of them) given with `--levels`."""
     from web_tablet.levels import bundled_level_paths
@@ -74,22 +106,21 @@ class Workstation:
         takes only signed ones (app.udp)."""
         from learner.core import Learner
         from learner.library import CaseLibrary
-        from learner.spec import parse_spec
         from robot.model import URDF_PATH
         from robot.scene import default_scene
 
-        spec_path = spec_path or default_spec_path()
-        spec_text = spec_path.read_text(encoding="utf-8")
-        room = default_scene()
-        spec = parse_spec(spec_text, source=str(spec_path))  # errors name the file: FILE:LINE:COL
-        learner = Learner(spec, CaseLibrary(library_path, TASK), strategy, k, auto_fit=False)
-        self.session = Session(levels or level_paths(None), learner, MotionPlayer(room),
-                               settings=settings, spec_text=spec_text)
-        self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
         if token is AUTO_TOKEN:
             token = None if is_loopback(host) else new_token()
         if udp_sign and token is None:
             raise ValueError("--udp-sign: the datagrams are signed with the token; give one with --token")
+        given = read_spec(spec_path) if spec_path is not None else None   # before the library: a bad spec changes nothing
+        library = CaseLibrary(library_path, TASK)
+        spec, spec_text, self.spec_origin = active_spec(library, given, spec_path)
+        room = default_scene()
+        learner = Learner(spec, library, strategy, k, auto_fit=False)
+        self.session = Session(levels or level_paths(None), learner, MotionPlayer(room),
+                               settings=settings, spec_text=spec_text)
+        self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
         self.access = Access(token, loopback_only=is_loopback(host))
         self.server = guarded_server(self.access, host, port)
         self.scene = Scene(self.server, room, URDF_PATH)

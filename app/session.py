@@ -610,7 +610,7 @@ class Session:
         self.revision += 1
 
         def job():
-            self.learner.apply_spec(spec)
+            self.learner.apply_spec(spec, text)
             return self.learner.library.count(None)
 
         def done(n, error, finished):

@@ -19,6 +19,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import quote
 
 from learner.columns import CaseStore
 from learner.extraction import Encoder
@@ -95,26 +96,40 @@ class CaseLibrary:
     """The cases of one task in a SQLite file (see the module doc for the layout)."""
 
     def __init__(self, path, task: str = "default"):
+        """Open (or create) the library at `path`. A file that is not a sound case library raises
+        `LibraryError` (one line, naming the file and what is wrong) before anything is written."""
         self.path = Path(path)
         self.task = task
         if str(path) != ":memory:":
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(str(path), check_same_thread=False, isolation_level=None)
+            check_file(self.path)
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as e:   # a file where a folder should be, a folder we may not write
+                raise LibraryError(f"{self.path}: cannot make its folder {e.filename} ({e.strerror})") from None
+        try:
+            self._db = sqlite3.connect(str(path), check_same_thread=False, isolation_level=None)
+        except sqlite3.Error as e:
+            raise LibraryError(f"{self.path}: cannot open the case library ({e})") from None
         self._lock = threading.RLock()
         try:
-            self._open_schema(task)
-        except sqlite3.DatabaseError as e:
+            self._open(task)
+        except (sqlite3.Error, ValueError) as e:   # a bad stored spec or case names itself
             self._db.close()
-            raise LibraryError(f"{self.path}: not a case library ({e})") from None
+            what = (str(e).splitlines() or [""])[0] if isinstance(e, ValueError) else _db_problem(e)
+            raise LibraryError(f"{self.path}: {what}") from None
+
+    def _open(self, task: str) -> None:
+        self._open_schema(task)
         self._task_id = self._db.execute("SELECT id FROM task WHERE name=?", (task,)).fetchone()[0]
         self.spec: Spec | None = None
+        self.spec_text: str | None = None    # the active spec as it was applied (comments kept)
         self._spec_id: int | None = None
         self._encoder: Encoder | None = None
         self._stores: dict[str, CaseStore] = {}
         row = self._db.execute("SELECT id, xml FROM spec WHERE task_id=? ORDER BY id DESC LIMIT 1",
                                (self._task_id,)).fetchone()
         if row:
-            self._use_spec(parse_spec(row[1], source=f"{self.path} (spec {row[0]})"), row[0])
+            self._use_spec(parse_spec(row[1], source=f"spec {row[0]} stored in the library"), row[0], text=row[1])
             self._load()
 
     # ------------------------------------------------------------ plumbing
@@ -151,11 +166,12 @@ class CaseLibrary:
 
         return _Tx()
 
-    def _use_spec(self, spec: Spec, spec_id: int, stores: dict | None = None) -> None:
+    def _use_spec(self, spec: Spec, spec_id: int, stores: dict | None = None, text: str | None = None) -> None:
         """Switch to `spec` with its filled stores (built before the switch, so `store()` never hands
         out a half-built one)."""
         stores = stores or {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
         self.spec, self._spec_id, self._encoder, self._stores = spec, spec_id, Encoder(spec), stores
+        self.spec_text = text or spec.to_xml()
 
     def _load(self) -> None:
         rows = self._db.execute(
@@ -163,7 +179,11 @@ class CaseLibrary:
             "WHERE task_id=? ORDER BY id", (self._task_id,))
         for cid, kind, p, s, score, killed, success, reused in rows:
             outcome = None if score is None else Outcome(score, killed or 0, bool(success))
-            self._stores[kind].append(cid, _decode_json(p), _decode_json(s), outcome, reused)
+            try:
+                problem, solution = _decode_json(p), _decode_json(s)
+            except ValueError as e:
+                raise LibraryError(f"case {cid}: its stored features are damaged ({e})") from None
+            self._stores[kind].append(cid, problem, solution, outcome, reused)
 
     def close(self) -> None:
         with self._lock:
@@ -285,10 +305,10 @@ class CaseLibrary:
 
     # ------------------------------------------------------------ specs
 
-    def reencode(self, spec: Spec) -> None:
-        """Make `spec` the one in force: re-encode every case from its raw packets and append the spec to
-        the history, in one transaction. If a case cannot be encoded, raise `ExtractionError` naming it
-        and change nothing."""
+    def reencode(self, spec: Spec, text: str | None = None) -> None:
+        """Make `spec` the one in force: re-encode every case from its raw packets and append the spec
+        (`text`, its XML as written, or else `spec.to_xml()`) to the history, in one transaction. If a
+        case cannot be encoded, raise `ExtractionError` naming it and change nothing."""
         with self._lock:  # no case is added, revised or read half-way through
             encoder = Encoder(spec)
             rows = self._db.execute("SELECT id, kind, problem_xml, solution_xml, score, killed, success, reused "
@@ -299,7 +319,7 @@ class CaseLibrary:
                 se = encoder.solution(s, f"case {cid} solution packet")
                 outcome = None if score is None else Outcome(score, killed or 0, bool(success))
                 encoded.append((cid, kind, pe, se, outcome, reused))
-            xml = spec.to_xml()
+            xml = text or spec.to_xml()
             with self._transaction():
                 spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
                                            (self._task_id, xml, time.time(), len(rows))).lastrowid
@@ -309,7 +329,7 @@ class CaseLibrary:
             stores = {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
             for cid, kind, pe, se, outcome, reused in encoded:
                 stores[kind].append(cid, pe, se, outcome, reused)
-            self._use_spec(spec, spec_id, stores)
+            self._use_spec(spec, spec_id, stores, text=xml)
 
     def spec_history(self) -> list[tuple[int, float, str]]:
         """(spec id, time applied, XML) of every spec this task used, oldest first."""
@@ -339,6 +359,57 @@ class CaseLibrary:
                            + [json.dumps(c.problem[n]) for n in p_names]
                            + [json.dumps(c.solution[n]) for n in s_names])
         return len(cases)
+
+
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def check_file(path: Path) -> None:
+    """Refuse, before anything is written, a library path that is not a sound SQLite file: a folder,
+    another kind of file, a file cut short, or one whose pages are damaged (SQLite's quick_check,
+    read-only and `immutable`, so not even a journal file is made). A path that does not exist yet is
+    fine: the library is created there."""
+    if path.is_dir():
+        raise LibraryError(f"{path}: is a folder, not a case library file")
+    if not path.exists():
+        return
+    try:
+        with open(path, "rb") as f:
+            header = f.read(100)
+    except OSError as e:
+        raise LibraryError(f"{path}: cannot read the case library ({e.strerror})") from None
+    if not header:
+        return   # an empty file: SQLite makes a new database in it
+    if not header.startswith(SQLITE_MAGIC) or len(header) < 100:
+        raise LibraryError(f"{path}: not a case library (not an SQLite database file)")
+    page_size = int.from_bytes(header[16:18], "big")
+    page_size = 65536 if page_size == 1 else page_size
+    pages, counter, valid_for = (int.from_bytes(header[o:o + 4], "big") for o in (28, 24, 92))
+    size = path.stat().st_size
+    if valid_for == counter and size < pages * page_size:
+        raise LibraryError(f"{path}: the case library is cut short ({size} bytes of the {pages * page_size} "
+                           "its header counts)")
+    uri = f"file:{quote(str(path.resolve()))}?mode=ro&immutable=1"
+    try:
+        db = sqlite3.connect(uri, uri=True)
+        try:
+            problems = [r[0] for r in db.execute("PRAGMA quick_check(3)")]
+        finally:
+            db.close()
+    except sqlite3.Error as e:
+        raise LibraryError(f"{path}: {_db_problem(e)}") from None
+    if problems != ["ok"]:
+        raise LibraryError(f"{path}: the case library is damaged ({problems[0]})")
+
+
+def _db_problem(e: sqlite3.Error) -> str:
+    text = str(e)
+    if "malformed" in text or "not a database" in text or isinstance(e, sqlite3.DatabaseError) and not isinstance(
+            e, sqlite3.OperationalError):
+        return f"the case library is damaged ({text})"
+    if "readonly" in text or "read-only" in text or "unable to open" in text:
+        return f"cannot write the case library ({text}; can its folder be written?)"
+    return f"cannot use the case library ({text})"
 
 
 _CASE_SELECT = ("SELECT id, kind, problem_xml, solution_xml, problem, solution, score, killed, success, "
