@@ -165,10 +165,17 @@ def test_active_spec_says_where_the_spec_comes_from(tmp_path):
         assert "the same as the library's" in origin
 
 
-def test_serve_says_which_spec_it_uses(tmp_path, capsys, monkeypatch):
-    import threading
+class _CtrlC:
+    """Stands for `threading` in app.serve_cli: its wait for Ctrl-C ends at once."""
+    class Event:
+        def wait(self):
+            raise KeyboardInterrupt
 
-    monkeypatch.setattr(threading.Event, "wait", lambda self, timeout=None: (_ for _ in ()).throw(KeyboardInterrupt))
+
+def test_serve_says_which_spec_it_uses(tmp_path, capsys, monkeypatch):
+    from app import serve_cli
+
+    monkeypatch.setattr(serve_cli, "threading", _CtrlC)
     library = tmp_path / "library.sqlite"
     code, lines = serve(capsys, "--library", library)
     assert code == 0 and any("feature spec: the bundled default spec (the library had none)" in x for x in lines)
