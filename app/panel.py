@@ -205,11 +205,17 @@ class Panel:
         self.spec_status.content = _errors_md(errors) if errors else "**Spec OK** - Apply to use it."
 
     def _apply(self) -> None:
+        from learner.spec import SpecError
+
         def done(error):
-            self.spec_status.content = (
-                f"**Not applied:** {html.escape(self.files.redact(str(error)))}\n\nThe active spec was left in place."
-                if error
-                else f"**Applied.** {self.session.learner.library.count(None)} cases re-encoded, weights retrained.")
+            if isinstance(error, SpecError):   # e.g. an XPath too costly on a stored packet
+                self.spec_status.content = _errors_md(error.errors) + "\n\nNot applied: the active spec was left in place."
+            elif error:
+                self.spec_status.content = (f"**Not applied:** {html.escape(self.files.redact(str(error)))}"
+                                            "\n\nThe active spec was left in place.")
+            else:
+                self.spec_status.content = (f"**Applied.** {self.session.learner.library.count(None)} cases "
+                                            "re-encoded, weights retrained.")
 
         errors = self.session.apply_spec(self.spec_text.value, on_done=done)
         if errors:

@@ -61,6 +61,7 @@ PHASES = ("teacher", "thinking", "moving", "retreating", "flying", "over")
 LEVEL_OVER_PAUSE_S = 3.0        # time to look at the result before the next level starts
 SPEECH_SECONDS = 4.0            # a line stays above Darwin's head this long
 JOINT_STATES_REST_S = 1.0       # joint states are published at 30 Hz while moving, 1 Hz at rest
+CHECK_SAMPLE = 200              # Check tries a new spec on at most this many stored cases (Apply: all)
 CLOSE_ROUNDS = 10               # close(): at most this many rounds of waiting for and announcing jobs
 
 
@@ -588,29 +589,53 @@ class Session:
         return self._spec_text
 
     def check_spec(self, text: str) -> list[str]:
-        """Every problem of a spec text, as `spec:line:col: message` (empty: it can be applied); the
-        last state packet serves as the sample the spec's XPaths must extract from."""
-        from learner.spec import check_spec
+        """Every problem of a spec text, as `spec:line:col: message` (empty: it can be applied): its
+        XML, schema and XPaths, then its features extracted from the current state packet and from up
+        to `CHECK_SAMPLE` stored cases, under the time budget per packet (learner.budget)."""
+        from learner.budget import encode_within_budget
+        from learner.spec import check_spec, parse_spec
 
-        return check_spec(text, source="spec", sample_packet=self._last_state_xml or None)
-
-    def apply_spec(self, text: str, on_done=None) -> list[str]:
-        """Check `text`; if good, re-encode the library and retrain on the slow lane, and return [].
-        A bad spec changes nothing; its errors are returned."""
-        from learner.spec import SpecError, parse_spec
-
-        errors = self.check_spec(text)
+        errors = check_spec(text, source="spec")
         if errors:
             return errors
-        try:
-            spec = parse_spec(text, source="spec")
-        except SpecError as e:
-            return e.errors
+        samples, _ = self._spec_samples(CHECK_SAMPLE)
+        return [str(p) for p in encode_within_budget(text, "spec", samples, parse_spec(text, "spec")).problems]
+
+    def _spec_samples(self, limit: int | None) -> tuple[list, list[int]]:
+        """The packets a new spec is tried on: the current state packet, then the stored cases' (with
+        their ids, in the same order)."""
+        from learner.budget import Sample
+
+        cases = self.learner.library.packets(limit)
+        current = [Sample("the current state packet", problem=self._last_state_xml)] if self._last_state_xml else []
+        return current + [Sample(f"case {cid}", p, s) for cid, p, s in cases], [cid for cid, _, _ in cases]
+
+    def apply_spec(self, text: str, on_done=None) -> list[str]:
+        """Check `text` (its XML, schema and XPaths); if good, return [] and, on the slow lane, encode
+        every stored case with it under the time budget per packet, then re-encode the library and
+        retrain. Teaching goes on meanwhile: a demonstration committed during it waits only for the
+        final write. A bad spec, or one too costly on any packet, changes nothing: its errors are
+        returned now, or given to `on_done` as a `SpecError` naming spec:LINE:COL."""
+        from learner.budget import encode_within_budget
+        from learner.spec import SpecError, check_spec, parse_spec
+
+        errors = check_spec(text, source="spec")
+        if errors:
+            return errors
+        spec = parse_spec(text, source="spec")
         self.busy = "re-encoding the library"
         self.revision += 1
+        library = self.learner.library
 
         def job():
-            self.learner.apply_spec(spec, text)
+            samples, ids = self._spec_samples(None)
+            evaluation = encode_within_budget(text, "spec", samples, spec)
+            if not evaluation.ok:
+                raise SpecError(evaluation.problems)
+            encoded = dict(zip(ids, evaluation.encoded[len(samples) - len(ids):]))
+            if self.learner.library is not library:
+                raise ValueError("the library was switched meanwhile; apply the spec again")
+            self.learner.apply_spec(spec, text, encoded)
             return self.learner.library.count(None)
 
         def done(n, error, finished):

@@ -57,16 +57,17 @@ class Learner:
             retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
             self.retriever, self._strategy, self._k = retriever, strategy, k or self._k
 
-    def apply_spec(self, spec: Spec | str, text: str | None = None) -> None:
+    def apply_spec(self, spec: Spec | str, text: str | None = None, encoded: dict | None = None) -> None:
         """Use a new spec: re-encode every case from its raw packets and refit; the library keeps
-        `text` (the spec as written; default: the spec's own XML) as its active spec. A spec that does
-        not parse, or cannot encode a stored case, raises and leaves the learner as it was."""
+        `text` (the spec as written; default: the spec's own XML) as its active spec; `encoded`: the
+        cases already encoded with it (`CaseLibrary.reencode`). A spec that does not parse, or cannot
+        encode a stored case, raises and leaves the learner as it was."""
         text = spec if isinstance(spec, str) and text is None else text
         spec = _as_spec(spec)
         outcomes = OutcomeReader(spec.outcome) if spec.outcome else None
         retriever = make_retriever(spec, self._strategy, self._k, self.seed)
         with self._fit_lock:
-            self.library.reencode(spec, text=text)
+            self.library.reencode(spec, text=text, encoded=encoded)
             retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
             self.spec, self._outcomes, self.retriever = spec, outcomes, retriever
 

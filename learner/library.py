@@ -305,31 +305,55 @@ class CaseLibrary:
 
     # ------------------------------------------------------------ specs
 
-    def reencode(self, spec: Spec, text: str | None = None) -> None:
+    def reencode(self, spec: Spec, text: str | None = None, encoded: dict | None = None) -> None:
         """Make `spec` the one in force: re-encode every case from its raw packets and append the spec
         (`text`, its XML as written, or else `spec.to_xml()`) to the history, in one transaction. If a
-        case cannot be encoded, raise `ExtractionError` naming it and change nothing."""
+        case cannot be encoded, raise `ExtractionError` naming it and change nothing. `encoded`: case id
+        -> (problem, solution) already encoded with `spec` elsewhere (learner.budget); then the lock
+        that keeps cases from being added meanwhile is held only to encode the cases added since and to
+        write, so a demonstration committed during a long re-encode waits milliseconds, not for it."""
+        given = {cid: (pe, se, _encode_json(pe), _encode_json(se)) for cid, (pe, se) in (encoded or {}).items()}
+        encoder = Encoder(spec)
         with self._lock:  # no case is added, revised or read half-way through
-            encoder = Encoder(spec)
-            rows = self._db.execute("SELECT id, kind, problem_xml, solution_xml, score, killed, success, reused "
-                                    "FROM cases WHERE task_id=? ORDER BY id", (self._task_id,)).fetchall()
-            encoded = []
-            for cid, kind, p, s, score, killed, success, reused in rows:
+            rows = self._db.execute("SELECT id, kind, score, killed, success, reused FROM cases WHERE task_id=? "
+                                    "ORDER BY id", (self._task_id,)).fetchall()
+            missing = [cid for cid, *_ in rows if cid not in given]
+            for cid, p, s in _packets_of(self._db, missing):
                 pe = encoder.problem(p, f"case {cid} problem packet")
                 se = encoder.solution(s, f"case {cid} solution packet")
-                outcome = None if score is None else Outcome(score, killed or 0, bool(success))
-                encoded.append((cid, kind, pe, se, outcome, reused))
+                given[cid] = (pe, se, _encode_json(pe), _encode_json(se))
             xml = text or spec.to_xml()
             with self._transaction():
                 spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
                                            (self._task_id, xml, time.time(), len(rows))).lastrowid
                 self._db.executemany("UPDATE cases SET problem=?, solution=?, spec_id=? WHERE id=?",
-                                     [(_encode_json(pe), _encode_json(se), spec_id, cid)
-                                      for cid, _, pe, se, _, _ in encoded])
+                                     [(given[cid][2], given[cid][3], spec_id, cid) for cid, *_ in rows])
             stores = {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
-            for cid, kind, pe, se, outcome, reused in encoded:
-                stores[kind].append(cid, pe, se, outcome, reused)
+            for cid, kind, score, killed, success, reused in rows:
+                outcome = None if score is None else Outcome(score, killed or 0, bool(success))
+                stores[kind].append(cid, given[cid][0], given[cid][1], outcome, reused)
             self._use_spec(spec, spec_id, stores, text=xml)
+
+    def packets(self, limit: int | None = None) -> list[tuple[int, str, str]]:
+        """(id, problem_xml, solution_xml) of every case of the task, oldest first, or of `limit` cases
+        spread evenly over them (the newest included). Read through a connection of its own (WAL lets
+        it read beside the writer), so adding a case never waits for it."""
+        if str(self.path) == ":memory:":
+            with self._lock:
+                return self._select_packets(self._db, limit)
+        uri = f"file:{quote(str(self.path.resolve()))}?mode=ro"
+        db = sqlite3.connect(uri, uri=True)
+        try:
+            return self._select_packets(db, limit)
+        finally:
+            db.close()
+
+    def _select_packets(self, db, limit):
+        ids = [r[0] for r in db.execute("SELECT id FROM cases WHERE task_id=? ORDER BY id", (self._task_id,))]
+        if limit is not None and len(ids) > limit:
+            step = len(ids) / limit
+            ids = sorted({ids[min(len(ids) - 1, round((j + 1) * step) - 1)] for j in range(limit)})
+        return list(_packets_of(db, ids))
 
     def spec_history(self) -> list[tuple[int, float, str]]:
         """(spec id, time applied, XML) of every spec this task used, oldest first."""
@@ -359,6 +383,14 @@ class CaseLibrary:
                            + [json.dumps(c.problem[n]) for n in p_names]
                            + [json.dumps(c.solution[n]) for n in s_names])
         return len(cases)
+
+
+def _packets_of(db, ids: list[int]):
+    """(id, problem_xml, solution_xml) of the cases `ids`, oldest first."""
+    for i in range(0, len(ids), 500):
+        chunk = ids[i:i + 500]
+        yield from db.execute(f"SELECT id, problem_xml, solution_xml FROM cases WHERE id IN "
+                              f"({','.join('?' * len(chunk))}) ORDER BY id", chunk)
 
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
