@@ -1,8 +1,10 @@
 """The app's section of `teachpad bench speed`: server CPU per frame at 30 Hz with one connected
 browser-like client, teacher release to case committed, start of Darwin's turn to his first motion
-frame. Printed, never asserted."""
+frame, and a demonstration committed while a spec is applied (the re-encode inside the library's lock,
+as before, beside the budgeted one of `Session.apply_spec`). Printed, never asserted."""
 from __future__ import annotations
 
+import os
 import tempfile
 import threading
 import time
@@ -17,6 +19,8 @@ from bench.speed import Measurement
 
 SECTION = "app"
 RUN_SECONDS = 4.0
+APPLY_CASES = 400            # library size for the commit-during-Apply figure
+COMMIT_EVERY_S = 0.01
 
 
 def _client(port: int) -> tuple[object, threading.Thread]:
@@ -55,11 +59,89 @@ def _teacher_shot(session) -> None:
     session.teacher_drag_end((bird[0] - 80.0, bird[1] + 40.0))
 
 
+def _commits_during_apply(learner, apply) -> tuple[list[float], float]:
+    """Run `apply()` in a thread while demonstrations are acquired one after another; returns each
+    acquire's wall time while it ran, and how long it ran."""
+    from app.session import Session  # noqa: F401  (the same import cost as the workstation's)
+    from web_tablet.level import load_level
+    from web_tablet.levels import bundled_level_paths
+    from web_tablet.tablet import Tablet
+
+    tablet = Tablet(load_level(bundled_level_paths()[3]), 0)
+    state = tablet.state_packet()
+    touch, _ = tablet.touch(*tablet.screen.drag_for_launch(35.0, 0.7), 0.0, 0.5, "teacher")
+    done = threading.Event()
+    t0 = time.perf_counter()
+    worker = threading.Thread(target=lambda: (apply(), done.set()))
+    worker.start()
+    commits = []
+    while not done.is_set():
+        c0 = time.perf_counter()
+        learner.acquire(state, touch.packet, {"source": "teacher"})
+        if not done.is_set():
+            commits.append(time.perf_counter() - c0)
+        time.sleep(COMMIT_EVERY_S)
+    worker.join()
+    return commits, time.perf_counter() - t0
+
+
+def apply_section(tmp: Path) -> list[Measurement]:
+    """A demonstration committed during Apply: before (the re-encode inside the library's lock) and
+    after (the spec evaluated under its budget in a child process, the lock held for the write)."""
+    from app.server import default_spec_path
+    from learner.budget import Sample, encode_within_budget
+    from learner.core import Learner
+    from learner.library import CaseLibrary
+    from learner.spec import parse_spec
+    from web_tablet.level import load_level
+    from web_tablet.levels import bundled_level_paths
+    from web_tablet.tablet import Tablet
+
+    text = default_spec_path().read_text()
+    other = text.replace('k="1"', 'k="2"')
+    level = load_level(bundled_level_paths()[3])
+    tablet = Tablet(level, 0)
+    rows = []
+    for i in range(APPLY_CASES):
+        start, end = tablet.screen.drag_for_launch(20 + i % 45, 0.4 + 0.001 * i)
+        rows.append((tablet.state_packet(), tablet.touch(start, end, 0.0, 0.5, "teacher")[0].packet, None,
+                     {"source": "teacher"}))
+        tablet.load(level, 0)
+    out = []
+    for name, budgeted in (("in-lock re-encode (before)", False), ("budgeted Apply (after)", True)):
+        library = CaseLibrary(tmp / f"apply-{budgeted}.sqlite", "slingshot")
+        learner = Learner(text, library, auto_fit=False)
+        library.add_cases(rows)
+        spec = parse_spec(other, "spec")
+
+        def apply():
+            if not budgeted:
+                return learner.apply_spec(spec, other)
+            cases = library.packets()
+            ev = encode_within_budget(other, "spec", [Sample(f"case {c}", p, s) for c, p, s in cases], spec)
+            learner.apply_spec(spec, other, {c: e for (c, _, _), e in zip(cases, ev.encoded)})
+
+        commits, took = _commits_during_apply(learner, apply)
+        locked, locked_cpu = library.reencode_locked
+        library.close()
+        commits.sort()
+        note = (f"{1e3 * locked_cpu:.1f} ms of it CPU; {len(commits)} commits during an Apply of {took * 1e3:.0f} ms "
+                f"on {APPLY_CASES} cases: median "
+                f"{1e3 * commits[len(commits) // 2]:.1f}, p90 {1e3 * commits[int(0.9 * (len(commits) - 1))]:.1f}, "
+                f"slowest {1e3 * commits[-1]:.0f} ms; load {os.getloadavg()[0]:.1f}"
+                if commits else f"no commit fitted in an Apply of {took * 1e3:.0f} ms")
+        out.append(Measurement(SECTION, f"library lock held by Apply (what a commit may wait), {name}",
+                               1e3 * locked, "ms", target="<= 50 ms", note=note))
+    return out
+
+
 def section() -> list[Measurement]:
     from app.server import Workstation
     from app.session import Settings
 
     out: list[Measurement] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        out += apply_section(Path(tmp))
     with tempfile.TemporaryDirectory() as tmp:
         ws = Workstation(port=0, library_path=Path(tmp) / "lib.sqlite",
                          settings=Settings(turn_after_demo=False, ask_for_help=False)).start()

@@ -28,6 +28,7 @@ from learner.spec import Spec, parse_spec
 
 KINDS = ("demonstration", "trial")
 SCHEMA_VERSION = 1
+CATCH_UP_ROUNDS = 3   # a re-encode with given encodings encodes the cases added meanwhile before locking
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS task (id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL, created REAL NOT NULL);
@@ -111,6 +112,7 @@ class CaseLibrary:
         except sqlite3.Error as e:
             raise LibraryError(f"{self.path}: cannot open the case library ({e})") from None
         self._lock = threading.RLock()
+        self.reencode_locked: tuple[float, float] | None = None   # (wall, CPU) s the last re-encode held the lock
         try:
             self._open(task)
         except (sqlite3.Error, ValueError) as e:   # a bad stored spec or case names itself
@@ -309,30 +311,47 @@ class CaseLibrary:
         """Make `spec` the one in force: re-encode every case from its raw packets and append the spec
         (`text`, its XML as written, or else `spec.to_xml()`) to the history, in one transaction. If a
         case cannot be encoded, raise `ExtractionError` naming it and change nothing. `encoded`: case id
-        -> (problem, solution) already encoded with `spec` elsewhere (learner.budget); then the lock
-        that keeps cases from being added meanwhile is held only to encode the cases added since and to
-        write, so a demonstration committed during a long re-encode waits milliseconds, not for it."""
+        -> (problem, solution) already encoded with `spec` elsewhere (learner.budget); then the stores
+        are built before the lock that keeps cases from being added meanwhile, which is held only to
+        encode the cases added since and to write: a demonstration committed during a long re-encode
+        waits for the write, not for the encoding."""
         given = {cid: (pe, se, _encode_json(pe), _encode_json(se)) for cid, (pe, se) in (encoded or {}).items()}
         encoder = Encoder(spec)
+        snapshot, stores = [], None
+        for _ in range(CATCH_UP_ROUNDS if given else 0):   # the cases added meanwhile, outside the lock too
+            snapshot = self._case_rows()
+            missing = [cid for cid, *_ in snapshot if cid not in given]
+            if not missing:
+                stores = _stores(spec, snapshot, given)
+                break
+            with self._lock:
+                packets = list(_packets_of(self._db, missing))
+            for cid, p, s in packets:
+                given[cid] = _encoded(encoder, cid, p, s)
         with self._lock:  # no case is added, revised or read half-way through
-            rows = self._db.execute("SELECT id, kind, score, killed, success, reused FROM cases WHERE task_id=? "
-                                    "ORDER BY id", (self._task_id,)).fetchall()
+            locked = time.perf_counter(), time.thread_time()
+            rows = self._case_rows()
             missing = [cid for cid, *_ in rows if cid not in given]
             for cid, p, s in _packets_of(self._db, missing):
-                pe = encoder.problem(p, f"case {cid} problem packet")
-                se = encoder.solution(s, f"case {cid} solution packet")
-                given[cid] = (pe, se, _encode_json(pe), _encode_json(se))
+                given[cid] = _encoded(encoder, cid, p, s)
             xml = text or spec.to_xml()
             with self._transaction():
                 spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
                                            (self._task_id, xml, time.time(), len(rows))).lastrowid
                 self._db.executemany("UPDATE cases SET problem=?, solution=?, spec_id=? WHERE id=?",
                                      [(given[cid][2], given[cid][3], spec_id, cid) for cid, *_ in rows])
-            stores = {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
-            for cid, kind, score, killed, success, reused in rows:
-                outcome = None if score is None else Outcome(score, killed or 0, bool(success))
-                stores[kind].append(cid, given[cid][0], given[cid][1], outcome, reused)
+            if stores is None or rows[:len(snapshot)] != snapshot:   # none built, or a case changed meanwhile
+                stores = _stores(spec, rows, given)
+            else:                                                  # only cases added since the snapshot
+                _fill(stores, rows[len(snapshot):], given)
             self._use_spec(spec, spec_id, stores, text=xml)
+            self.reencode_locked = (time.perf_counter() - locked[0], time.thread_time() - locked[1])
+
+    def _case_rows(self) -> list[tuple]:
+        """(id, kind, score, killed, success, reused) of every case, oldest first."""
+        with self._lock:
+            return self._db.execute("SELECT id, kind, score, killed, success, reused FROM cases WHERE task_id=? "
+                                    "ORDER BY id", (self._task_id,)).fetchall()
 
     def packets(self, limit: int | None = None) -> list[tuple[int, str, str]]:
         """(id, problem_xml, solution_xml) of every case of the task, oldest first, or of `limit` cases
@@ -383,6 +402,24 @@ class CaseLibrary:
                            + [json.dumps(c.problem[n]) for n in p_names]
                            + [json.dumps(c.solution[n]) for n in s_names])
         return len(cases)
+
+
+def _encoded(encoder: Encoder, cid: int, problem_xml: str, solution_xml: str) -> tuple:
+    pe = encoder.problem(problem_xml, f"case {cid} problem packet")
+    se = encoder.solution(solution_xml, f"case {cid} solution packet")
+    return pe, se, _encode_json(pe), _encode_json(se)
+
+
+def _stores(spec: Spec, rows, encoded) -> dict[str, CaseStore]:
+    """Stores of `spec` filled with `rows` (`_case_rows`), their features taken from `encoded`."""
+    return _fill({k: CaseStore(spec.problem, spec.solution) for k in KINDS}, rows, encoded)
+
+
+def _fill(stores, rows, encoded) -> dict[str, CaseStore]:
+    for cid, kind, score, killed, success, reused in rows:
+        outcome = None if score is None else Outcome(score, killed or 0, bool(success))
+        stores[kind].append(cid, encoded[cid][0], encoded[cid][1], outcome, reused)
+    return stores
 
 
 def _packets_of(db, ids: list[int]):
