@@ -33,6 +33,7 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
 - `/robot/motion` (motion_id, kind, arm, start_px, end_px, joint_names, times, positions,
   touch_down_t, lift_t, cancelled), `/robot/behavior` (event, emotion, speech, gesture),
   `/robot/joint_states` (names, positions; at 30 Hz while moving, 1 Hz at rest)
+- `/link/udp` (the UDP link's counters, app.udp.LinkCounters): published by the workstation's loop
 """
 from __future__ import annotations
 
