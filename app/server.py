@@ -11,10 +11,13 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
+
 
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
 from app.motion import MotionPlayer
+from app.page_files import PageFiles
 from app.panel import Panel
 from app.recorder import record_session
 from app.scene import Scene
@@ -27,6 +30,7 @@ PANEL_FREE_SHARE = 0.6   # of a landscape view's width left of the "large" contr
 LANDSCAPE_ASPECT = 1.2   # narrower views (phones upright) get the panel as a bottom sheet
 log = logging.getLogger(__name__)
 TASK = "slingshot"
+LINK_REPORT_S = 1.0     # the UDP link's counters reach the panel and the recording at most this often
 AUTO_TOKEN = object()   # a token of its own when listening beyond loopback, none on loopback
 
 
@@ -34,6 +38,38 @@ def default_spec_path() -> Path:
     import web_tablet
 
     return Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
+
+
+def read_spec(path: Path):
+    """A spec file: parsed (its errors name FILE:LINE:COL) and its text as written."""
+    from learner.spec import load_spec
+
+    spec = load_spec(path)
+    try:
+        return spec, path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError:   # another encoding its XML declaration names: keep the parsed spec
+        return spec, spec.to_xml()
+
+
+def active_spec(library, given, given_path: Path | None):
+    """(spec, text, where it came from) for a session on `library`: the library's own active spec
+    unless `--spec` gave one (`given`: (spec, text)), which then replaces it, re-encoding every case
+    from its stored packets; a new library takes the bundled spec."""
+    if given is None and library.spec is not None:
+        _, applied, _ = library.spec_history()[-1]
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(applied))
+        return library.spec, library.spec_text, f"the library's active spec (applied {when}, {library.count()} cases)"
+    spec, text = given or read_spec(default_spec_path())
+    name = given_path if given is not None else "the bundled default spec"
+    if library.spec is None:
+        origin = f"{name} (the library had none)"
+    elif library.spec == spec:
+        origin = f"{name} (the same as the library's)"
+    else:
+        origin = f"{name}, replacing the library's spec ({library.count()} cases re-encoded)"
+    if library.spec != spec:
+        library.reencode(spec, text=text)
+    return spec, text, origin
 
 
 def level_paths(given: list[str] | None) -> list[Path]:
@@ -60,41 +96,46 @@ class Workstation:
                  spec_path: Path | None = None, library_path: Path = DEFAULT_LIBRARY,
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
-                 time_scale: float = 1.0, logs_dir: Path | None = None, file_roots: list[Path] | None = None,
-                 token=AUTO_TOKEN):
+                 time_scale: float = 1.0, logs_dir: Path | None = None, working_folder: Path | None = None,
+                 token=AUTO_TOKEN, udp_sign: bool = False):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
-        `logs_dir`: record the session there (app.recorder), None: no recording; `file_roots`: the
-        folders the panel may read and write (default: the working folder and the library's);
+        `logs_dir`: record the session there (app.recorder), None: no recording; the panel may
+        read and write files in `working_folder` (default: the current one) and the library's folder;
         `token`: the secret every client must hold (a string), None for none; by default one is made
-        when `host` is not loopback."""
+        when `host` is not loopback; `udp_sign`: the UDP link signs its datagrams with the token and
+        takes only signed ones (app.udp)."""
         from learner.core import Learner
         from learner.library import CaseLibrary
-        from learner.spec import parse_spec
         from robot.model import URDF_PATH
         from robot.scene import default_scene
 
-        spec_path = spec_path or default_spec_path()
-        spec_text = spec_path.read_text(encoding="utf-8")
+        if token is AUTO_TOKEN:
+            token = None if is_loopback(host) else new_token()
+        if udp_sign and token is None:
+            raise ValueError("--udp-sign: the datagrams are signed with the token; give one with --token")
+        given = read_spec(spec_path) if spec_path is not None else None   # before the library: a bad spec changes nothing
+        library = CaseLibrary(library_path, TASK)
+        spec, spec_text, self.spec_origin = active_spec(library, given, spec_path)
         room = default_scene()
-        spec = parse_spec(spec_text, source=str(spec_path))  # errors name the file: FILE:LINE:COL
-        learner = Learner(spec, CaseLibrary(library_path, TASK), strategy, k, auto_fit=False)
+        learner = Learner(spec, library, strategy, k, auto_fit=False)
         self.session = Session(levels or level_paths(None), learner, MotionPlayer(room),
                                settings=settings, spec_text=spec_text)
         self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
-        if token is AUTO_TOKEN:
-            token = None if is_loopback(host) else new_token()
         self.access = Access(token, loopback_only=is_loopback(host))
         self.server = guarded_server(self.access, host, port)
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
-        roots = file_roots or [Path.cwd(), Path(library_path).resolve().parent]
-        self.panel = Panel(self.server, self.session, self.set_view, roots)
-        self.scene.screen.on_drag("left")(self._on_drag)
-        self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
         self.udp = None
         if udp_port is not None:
-            self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1))
+            self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1),
+                            token.encode() if udp_sign else None)
+        self._link_shown: dict | None = None
+        self._link_at = 0.0
+        files = PageFiles(working_folder or Path.cwd(), Path(library_path).resolve().parent)
+        self.panel = Panel(self.server, self.session, self.set_view, files)
+        self.scene.screen.on_drag("left")(self._on_drag)
+        self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
         self.time_scale = time_scale
         self.frames = 0
         self.frame_seconds: list[float] = []   # caller-thread time per frame, newest last (bounded)
@@ -118,17 +159,24 @@ class Workstation:
 
     # ---- input ----------------------------------------------------------------------------------
     async def _on_drag(self, event) -> None:
-        """A drag on the screen glass, from mouse or finger. `async` so phases arrive in order."""
+        """A drag on the screen glass, from mouse or finger. `async` so phases arrive in order. A page
+        may send any numbers: a point that is not finite (or a ray that misses the glass) does not
+        move the drag, and a release there ends it where it was last seen."""
         pose = self.scene.pose
+        finite = np.all(np.isfinite([*event.start_position, *event.end_position, *event.client.camera.position]))
         if event.phase == "start":
-            self.session.teacher_drag_start(tablet_space.world_to_px(pose, event.start_position))
+            if finite:
+                self.session.teacher_drag_start(tablet_space.world_to_px(pose, event.start_position))
             return
-        px = tablet_space.ray_to_px(pose, event.client.camera.position, event.end_position)
-        if px is None:
-            return
+        px = tablet_space.ray_to_px(pose, event.client.camera.position, event.end_position) if finite else None
         if event.phase == "update":
-            self.session.teacher_drag_move(px)
-        else:
+            if px is not None:
+                self.session.teacher_drag_move(px)
+            return
+        drag = self.session.drag
+        if px is None and drag is not None:
+            px = drag.now_px
+        if px is not None:
             self.session.teacher_drag_end(px)
 
     def set_view(self, client, teacher: bool = False) -> None:
@@ -152,10 +200,10 @@ class Workstation:
         visible = PANEL_FREE_SHARE if aspect >= LANDSCAPE_ASPECT else 1.0
         return tablet_space.camera_square_onto(self.scene.pose, cam.fov, aspect, visible)
 
-    def _start_udp(self, host: str, port: int, peer: tuple[str, int]) -> None:
+    def _start_udp(self, host: str, port: int, peer: tuple[str, int], key: bytes | None) -> None:
         from web_tablet.packets import parse_touch_packet
 
-        self.udp = UdpLink(port, peer, parse_touch_packet, self.session.remote_touch, host=host)
+        self.udp = UdpLink(port, peer, parse_touch_packet, self.session.remote_touch, host=host, key=key)
         wanted = {"/tablet/state", "/tablet/touch", "/tablet/shot_result"}
 
         def forward(topic: str, payload: dict) -> None:
@@ -163,6 +211,19 @@ class Workstation:
                 self.udp.send(payload["xml"])
 
         self.session.subscribe(forward)
+
+    def _report_link(self) -> None:
+        """The UDP link's counters, when they changed (at most once a second): to the panel, and
+        published (so recorded) as `/link/udp`."""
+        now = time.monotonic()
+        if self.udp is None or now - self._link_at < LINK_REPORT_S:
+            return
+        self._link_at = now
+        counters = self.udp.counters.snapshot()
+        if counters != self._link_shown:
+            self._link_shown = counters
+            self.panel.show_link(counters)
+            self.session.publish("/link/udp", counters)
 
     # ---- the loop -------------------------------------------------------------------------------
     def frame(self, dt: float) -> None:
@@ -176,6 +237,7 @@ class Workstation:
         with self.server.atomic():
             self.scene.draw(view)
         self.panel.refresh()
+        self._report_link()
         self.frames += 1
         self.frame_seconds.append(time.perf_counter() - t0)
         del self.frame_seconds[:-300]
