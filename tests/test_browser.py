@@ -70,8 +70,13 @@ def open_page(browser, ws, touch=False):
 
 
 def _dismiss_notifications(page):
-    for button in page.locator("button.mantine-Notification-closeButton").all():
-        button.click()
+    """Close viser's notifications, which cover the panel. The click is dispatched to the button: on a
+    page busy drawing in software its slide-in animation may not look stable to Playwright for long."""
+    buttons = page.locator("button.mantine-Notification-closeButton")
+    for button in buttons.all():
+        button.dispatch_event("click")
+    page.wait_for_function("() => !document.querySelector('button.mantine-Notification-closeButton')",
+                           timeout=30_000)
 
 
 def client_of(ws):
