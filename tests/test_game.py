@@ -259,8 +259,8 @@ def test_pig_pushed_out_of_the_world_counts_as_killed():
     pig = g.things("pig")[0].body.position
     out = g.launch(*ballistics.solutions_through(g, (pig.x, pig.y))[0])
     # the big pig survives the hit (80 HP), which scores damage points, then leaves past x = 8.75
-    damage_points = out.score_gained - catalog.PIG_POINTS - catalog.UNUSED_BIRD_POINTS
-    assert out.pigs_killed == 1 and out.won and damage_points > catalog.MIN_DAMAGE_POINTS
+    damage_points = out.score_gained - 5000 - 10000      # the pig, the unused second bird (the rules above)
+    assert out.pigs_killed == 1 and out.won and damage_points > 10 and damage_points % 10 == 0
 
 
 def test_same_outcome_in_separate_processes_whatever_the_hash_seed():
