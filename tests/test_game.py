@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 
-from web_tablet import ballistics, catalog
+from web_tablet import ballistics
 from web_tablet.catalog import DT
 from web_tablet.game import Game, LaunchError, ShotOutcome
 from web_tablet.level import load_level, parse_level

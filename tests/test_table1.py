@@ -3,7 +3,6 @@ import csv
 import json
 import statistics
 from itertools import dropwhile, takewhile
-from pathlib import Path
 
 import pytest
 from PIL import Image
