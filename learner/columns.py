@@ -39,6 +39,11 @@ class Column:
         """Elementwise distances between self[rows] and other[other_rows] (either side may be one row)."""
         return metric(self.data(rows), other.data(other_rows), **params)
 
+    def pairwise(self, metric, params: dict, rows, other: "Column", other_rows) -> np.ndarray:
+        """(len(rows), len(other_rows)) distances between every self[rows[i]] and other[other_rows[j]]."""
+        m, c = len(rows), len(other_rows)
+        return self.distance(metric, params, np.repeat(rows, c), other, np.tile(other_rows, m)).reshape(m, c)
+
     def auto_values(self):
         """The values `Metric.auto` sees (the whole column)."""
         return self.data(slice(0, self.n))
@@ -58,6 +63,10 @@ class NumberColumn(Column):
 
     def data(self, rows):
         return self._v[rows]
+
+    def pairwise(self, metric, params, rows, other: "NumberColumn", other_rows):
+        """By broadcasting (an anchor column against a candidate row): no repeated copies of either."""
+        return metric(self._v[rows][:, None], other._v[other_rows][None, :], **params)
 
     def value(self, row: int):
         v = float(self._v[row])
@@ -103,6 +112,16 @@ class StringColumn(Column):
         pair = a * len(vb) + b
         distinct, inverse = np.unique(pair, return_inverse=True)
         return metric(va[distinct // len(vb)], vb[distinct % len(vb)], **params)[inverse]
+
+    def pairwise(self, metric, params, rows, other: "StringColumn", other_rows):
+        """A table of the metric over the distinct values of both sides, looked up per pair."""
+        ua, ia = np.unique(self.codes(rows), return_inverse=True)
+        ub, ib = np.unique(other.codes(other_rows), return_inverse=True)
+        if len(ua) * len(ub) > len(ia) * len(ib):
+            return super().pairwise(metric, params, rows, other, other_rows)
+        va, vb = np.asarray(self.vocab, object)[ua], np.asarray(other.vocab, object)[ub]
+        table = metric(np.repeat(va, len(ub)), np.tile(vb, len(ua)), **params).reshape(len(ua), len(ub))
+        return table[ia[:, None], ib[None, :]]
 
 
 class VectorColumn(Column):
@@ -166,6 +185,12 @@ class PointSetColumn(Column):
 
     def value(self, row: int):
         return [tuple(map(float, p)) for p in self._p[row, :self._counts[row]]]
+
+    def pairwise(self, metric, params, rows, other: "PointSetColumn", other_rows):
+        """The metric's all-pairs form when it has one (the built-in `pointset` does), else per pair."""
+        if metric.pairwise is not None:
+            return metric.all_pairs(self.data(rows), other.data(other_rows), **params)
+        return super().pairwise(metric, params, rows, other, other_rows)
 
 
 _KINDS = {"int": NumberColumn, "float": NumberColumn, "bool": NumberColumn, "string": StringColumn,

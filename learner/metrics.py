@@ -57,6 +57,7 @@ class Metric:
     params: dict = field(default_factory=dict)
     auto: Callable | None = None  # auto(values, params) -> params with the unset ones filled
     check: Callable | None = None  # check(params) -> message when the spec's parameters cannot work
+    pairwise: Callable | None = None  # pairwise(a, b, **params) -> (len(a), len(b)): fn over every pair
 
     def resolve(self, params: dict, values) -> dict:
         """The full parameter set: spec values, then `auto` from the library values, then defaults."""
@@ -67,11 +68,19 @@ class Metric:
         return merged
 
     def __call__(self, a, b, **params) -> np.ndarray:
-        d = np.array(self.fn(a, b, **params), dtype=np.float64)  # a copy: clipped in place below
-        # a user metric that strays outside [0, 1] or returns NaN is held to the contract here
-        # (fmin/fmax ignore NaN, so NaN becomes 1)
-        np.fmin(d, 1.0, out=d)
-        return np.fmax(d, 0.0, out=d)
+        return _clipped(self.fn(a, b, **params))
+
+    def all_pairs(self, a, b, **params) -> np.ndarray:
+        """(len(a), len(b)) distances of every a[i] to every b[j], with `pairwise` (None without it)."""
+        return None if self.pairwise is None else _clipped(self.pairwise(a, b, **params))
+
+
+def _clipped(d) -> np.ndarray:
+    d = np.array(d, dtype=np.float64)  # a copy: clipped in place below
+    # a user metric that strays outside [0, 1] or returns NaN is held to the contract here
+    # (fmin/fmax ignore NaN, so NaN becomes 1)
+    np.fmin(d, 1.0, out=d)
+    return np.fmax(d, 0.0, out=d)
 
 
 _REGISTRY: dict[str, Metric] = {}
@@ -79,15 +88,17 @@ _REGISTRY: dict[str, Metric] = {}
 
 def register_metric(name: str, fn: Callable, types=("float", "int"), params: dict | None = None,
                     auto: Callable | None = None, check: Callable | None = None,
-                    replace: bool = False) -> Metric:
-    """Add a metric under `name` for the given feature types (see module doc); returns it."""
+                    replace: bool = False, pairwise: Callable | None = None) -> Metric:
+    """Add a metric under `name` for the given feature types (see module doc); returns it. `pairwise`,
+    optional, computes the same distances for every pair of two sets of values at once (the weight fit
+    needs all pairs of cases)."""
     types = frozenset(types)
     unknown = types - ALL_TYPES
     if unknown:
         raise ValueError(f"metric {name!r}: unknown feature type(s) {sorted(unknown)}; known: {sorted(ALL_TYPES)}")
     if name in _REGISTRY and not replace:
         raise ValueError(f"metric {name!r} is already registered (pass replace=True to replace it)")
-    metric = Metric(name, fn, types, dict(params or {}), auto, check)
+    metric = Metric(name, fn, types, dict(params or {}), auto, check, pairwise)
     _REGISTRY[name] = metric
     return metric
 
@@ -242,6 +253,63 @@ def _pointset_rows(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
     return np.where((na == 0) & (nb == 0), 0.0, d).astype(np.float64)
 
 
+def pointset_pairwise(a: PointSets, b: PointSets, scale=1.0):
+    """`pointset_distance` of every set of `a` to every set of `b`, (len(a), len(b)): rows with about
+    the same number of points go together, and each block loops over its point slots with outer
+    differences (an (m, c) array per slot pair, no repeated copies of either side)."""
+    scale = float(scale)
+    out = np.empty((len(a), len(b)))
+    for ia in _count_bins(np.asarray(a.counts)):
+        for ib in _count_bins(np.asarray(b.counts)):
+            out[np.ix_(ia, ib)] = _chamfer_block(a.planes[:, :, ia], np.asarray(a.counts)[ia],
+                                                 b.planes[:, :, ib], np.asarray(b.counts)[ib], scale)
+    return out
+
+
+def _chamfer_block(A, na, B, nb, scale: float) -> np.ndarray:
+    """(m, c) chamfer distances between the sets of planes A (dim, P, m) and B (dim, Q, c)."""
+    wa, wb = int(na.max(initial=0)), int(nb.max(initial=0))
+    m, c = len(na), len(nb)
+    if wa == 0 or wb == 0:
+        return np.where((na[:, None] == 0) & (nb[None, :] == 0), 0.0, 1.0)
+    near_b = np.full((wb, m, c), np.inf, np.float32)  # each b point's distance to the nearest a point
+    sum_a = np.zeros((m, c), np.float32)
+    d, t = np.empty((m, c), np.float32), np.empty((m, c), np.float32)
+    for i in range(wa):
+        nearest = np.full((m, c), np.inf, np.float32)  # a point i's distance to the nearest b point
+        for j in range(wb):
+            np.subtract.outer(A[0, i], B[0, j], out=d)
+            np.multiply(d, d, out=d)
+            for axis in range(1, A.shape[0]):
+                np.subtract.outer(A[axis, i], B[axis, j], out=t)
+                np.multiply(t, t, out=t)
+                np.add(d, t, out=d)
+            np.sqrt(d, out=d)
+            np.fmin(nearest, d, out=nearest)  # fmin: NaN (an empty slot) never wins
+            np.fmin(near_b[j], d, out=near_b[j])
+        np.minimum(nearest, scale, out=nearest)
+        sum_a += np.where((i < na)[:, None], nearest, 0.0)
+    np.minimum(near_b, scale, out=near_b)
+    sum_b = np.where((np.arange(wb)[:, None] < nb[None, :])[:, None, :], near_b, 0.0).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dist = 0.5 * (sum_a / na[:, None] + sum_b / nb[None, :]) / scale
+    empty_a, empty_b = (na == 0)[:, None], (nb == 0)[None, :]
+    return np.where(empty_a & empty_b, 0.0, np.where(empty_a | empty_b, 1.0, dist))
+
+
+def _count_bins(counts: np.ndarray, min_share: float = 0.1) -> list[np.ndarray]:
+    """Positions grouped by count, neighbouring counts merged until a group holds at least `min_share`
+    of the positions (few blocks, each with little padding)."""
+    order = np.argsort(counts, kind="stable")
+    _, starts = np.unique(counts[order], return_index=True)
+    bins, begin = [], 0
+    for end in [*starts[1:], len(order)]:
+        if end - begin >= min_share * len(order) or end == len(order):
+            bins.append(order[begin:end])
+            begin = end
+    return [b for b in bins if len(b)]
+
+
 def _positive(name: str) -> Callable:
     def check(params: dict):
         if name in params and params[name] <= 0:
@@ -266,4 +334,4 @@ register_metric("hamming", hamming_distance, types=VECTOR_NUMBER_TYPES | {"vecto
 register_metric("euclidean", euclidean_distance, types={"vector:int", "vector:float"},
                 params={"scale": None}, auto=vector_spread, check=_positive("scale"))
 register_metric("pointset", pointset_distance, types={"pointset"}, params={"scale": REQUIRED},
-                check=_positive("scale"))
+                check=_positive("scale"), pairwise=pointset_pairwise)

@@ -23,7 +23,7 @@ from learner.weights import WeightFit, WeightLearner
 
 MAX_ANCHORS = 250            # cases whose neighbourhoods the weight fit regresses on
 MAX_PAIR_ELEMENTS = 8_000_000  # anchors x candidates x features held in memory by one fit
-PAIR_BLOCK = 200_000         # pairs whose distances are computed at once
+PAIR_BLOCK = 1_000_000       # pairs whose distances are computed at once
 
 
 class EmptyLibraryError(LookupError):
@@ -69,6 +69,19 @@ class FeatureSpace:
         """Per feature, the (N,) distances between a[rows_a[i]] and b[rows_b[i]]."""
         return [a.problem[f.name].distance(m, self.params[f.name], rows_a, b.problem[f.name], rows_b)
                 for f, m in self.problem]
+
+    def pairwise_feature_distances(self, store: CaseStore, rows_a, rows_b) -> list[np.ndarray]:
+        """Per feature, the (len(rows_a), len(rows_b)) distances between every pair of the rows."""
+        return [store.problem[f.name].pairwise(m, self.params[f.name], rows_a, store.problem[f.name], rows_b)
+                for f, m in self.problem]
+
+    def pairwise_solution_distances(self, store: CaseStore, rows_a, rows_b) -> np.ndarray:
+        """(len(rows_a), len(rows_b)) solution distances between every pair of the rows."""
+        total = 0.0
+        for (f, m), share in zip(self.solution, self.solution_weights):
+            col = store.solution[f.name]
+            total = total + share * col.pairwise(m, self.solution_params[f.name], rows_a, col, rows_b)
+        return np.asarray(total, float)
 
     def pair_distances(self, a: CaseStore, rows_a, b: CaseStore, rows_b) -> np.ndarray:
         """(N, K) distances between a[rows_a[i]] and b[rows_b[i]]."""
@@ -173,10 +186,9 @@ class Retriever(abc.ABC):
         step = max(1, PAIR_BLOCK // max(c, 1))
         for start in range(0, m, step):
             block = anchors[start:start + step]
-            I, J = np.repeat(block, c), np.tile(cands, len(block))
-            for k, d in enumerate(space.pair_feature_distances(store, I, store, J)):
-                D[k, start:start + len(block)] = d.reshape(len(block), c)
-            Y[start:start + len(block)] = space.solution_distances(store, I, J).reshape(len(block), c)
+            for k, d in enumerate(space.pairwise_feature_distances(store, block, cands)):
+                D[k, start:start + len(block)] = d
+            Y[start:start + len(block)] = space.pairwise_solution_distances(store, block, cands)
         return D, Y
 
     def pairs(self, space: FeatureSpace, store: CaseStore, n: int):

@@ -135,3 +135,31 @@ def test_make_retriever_by_name():
         make_retriever(SPEC, "psychic")
     with pytest.raises(RuntimeError, match="not fitted"):
         KNNRetriever(SPEC).query({"score": 1, "pigs": []})
+
+
+def test_all_pairs_distances_of_a_fit_equal_the_per_pair_metric():
+    """The weight fit's pair tensors (all-pairs forms: broadcast numbers, a table of strings, the
+    point sets' outer loops grouped by count) equal the metric applied pair by pair, empty sets too."""
+    rng = np.random.default_rng(7)
+    text = SMALL_SPEC.replace('<feature name="pigs"', '<feature name="tag" type="string"><extract>'
+                              'string(/state/@tag)</extract><metric name="edit"/></feature><feature name="pigs"')
+    spec = parse_spec(text)
+    lib = CaseLibrary(":memory:", "toy")
+    lib.reencode(spec)
+    packets = []
+    for s, pigs, a in random_cases(120, rng):
+        state = toy_state(s, pigs).replace("<state ", f'<state tag="{rng.choice(["a", "ab", "abc", "b"])}" ')
+        packets.append((state, toy_touch(a), None, None))
+    lib.add_cases(packets)
+    store = lib.store()
+    r = AdaptiveRetriever(spec, seed=0)
+    from learner.retrieval import FeatureSpace
+    space = FeatureSpace(spec, store)
+    anchors, cands, D, Y = r.pairs(space, store, len(store))
+    I, J = np.repeat(anchors, len(cands)), np.tile(cands, len(anchors))
+    per_pair = space.pair_feature_distances(store, I, store, J)
+    for k, d in enumerate(per_pair):
+        np.testing.assert_allclose(D[k], d.reshape(len(anchors), len(cands)), atol=1e-6)
+    np.testing.assert_allclose(Y, space.solution_distances(store, I, J).reshape(len(anchors), len(cands)),
+                               atol=1e-6)
+    assert {int(n) for n in store.problem["pigs"].data(slice(0, len(store))).counts} >= {0, 1, 2, 3}
