@@ -108,11 +108,11 @@ def test_warm_start_keeps_lambda_and_weights():
     second = r.model_.fit
     assert second.cv_errors == {} and second.shrinkage == first.shrinkage and second.n_cases == 121
     assert np.abs(second.weights - first.weights).sum() < 0.25 * first.weights.sum()
-    # growing past the recheck threshold runs the cross-validation again
-    x2, y2, _ = sparse_task(40, rng)
+    # growing by a tenth runs the cross-validation again, so the lambda in force is never stale
+    x2, y2, _ = sparse_task(12, rng)
     lib.add_cases(synthetic_packets(x2, y2))
     r.fit(lib.store())
-    assert r.model_.fit.cv_errors and r.model_.fit.n_cv == 161
+    assert r.model_.fit.cv_errors and r.model_.fit.n_cv == 133
 
 
 def brute_force_nnls(G, h):
@@ -189,3 +189,58 @@ def test_predicted_error_ranks_the_actual_error():
     assert spearman(conf, err) > 0.2
     confident = conf <= np.quantile(conf, 0.7)
     assert err[confident].mean() < 0.95 * err.mean()
+
+
+def test_cross_validation_keeps_twins_in_one_fold():
+    """Near-duplicate cases (the same state demonstrated twice) are one group: they share a fold, so
+    no held-out case is retrieved by its own twin, and the folds stay balanced."""
+    from learner.weights import WeightLearner
+
+    rng = np.random.default_rng(8)
+    spec = parse_spec(synthetic_spec(8))
+    x, y, _ = sparse_task(60, rng)
+    x = np.repeat(x, 2, axis=0)  # every state twice, the teacher's shot a little different each time
+    y = np.repeat(y, 2) + rng.normal(0, 0.05, 120)
+    lib = fitted_library(spec, x, y)
+    r = AdaptiveRetriever(spec, seed=0)
+    from learner.retrieval import FeatureSpace
+    space = FeatureSpace(spec, lib.store())
+    anchors, cands, D, Y = r.pairs(space, lib.store(), 120)
+    wl = WeightLearner([True] * 8, [0.0] * 8, seed=0)
+    allowed = anchors[:, None] != cands[None, :]
+    from learner.weights import scores
+    fold_a, fold_c = wl.folds_of(scores(D, wl.equal), allowed, anchors, cands)
+    twin_of = {int(row): int(row) ^ 1 for row in cands}  # rows 2i and 2i+1 are twins
+    fold = dict(zip(map(int, cands), fold_c))
+    assert all(fold[row] == fold[twin_of[row]] for row in fold)
+    assert all(f == fold[int(a)] for a, f in zip(anchors, fold_a))
+    sizes = np.bincount(fold_c)
+    assert len(sizes) == 5 and sizes.max() - sizes.min() <= 2
+
+
+def test_held_out_error_measures_unseen_states_when_every_state_was_shown_twice():
+    """With per-case folds a held-out case is retrieved by its own twin whatever the weights: the
+    held-out error drops to the noise between twins, alike for every lambda, and the most shrunk one
+    wins. Grouped folds hold twins out together, so the error is that of states the library has not
+    seen (as without twins) and the learned weights are kept."""
+    spec = parse_spec(synthetic_spec(8))
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        x, y, _ = sparse_task(40, rng)
+        single = AdaptiveRetriever(spec, seed=seed).fit(fitted_library(spec, x, y).store()).model_.fit
+        x2, y2 = np.repeat(x, 2, axis=0), np.repeat(y, 2) + rng.normal(0, 0.05, 80)
+        twin = AdaptiveRetriever(spec, seed=seed).fit(fitted_library(spec, x2, y2).store()).model_.fit
+        assert twin.cv_errors[math.inf] >= 0.8 * single.cv_errors[math.inf]
+        assert twin.shrinkage < math.inf and twin.weights[:3].sum() > 0.6 * twin.weights.sum()
+
+
+def test_held_out_error_of_equally_near_cases_is_their_mean_whatever_their_order():
+    """A held-out case with two equally near training cases scores the mean of their errors (what a
+    random tie-break would expect), not the error of whichever comes first."""
+    from learner.weights import WeightLearner
+
+    D = np.zeros((1, 1, 3), np.float32)
+    D[0, 0] = [0.2, 0.2, 0.9]
+    for Y in (np.array([[0.0, 1.0, 0.3]], np.float32), np.array([[1.0, 0.0, 0.3]], np.float32)):
+        err = WeightLearner([True], [0.0])._held_out_errors(D, Y, np.ones((1, 3), bool), [np.ones(1)])
+        np.testing.assert_allclose(err, [[0.5]])
