@@ -3,7 +3,7 @@
 | name | what retrieves | source |
 |---|---|---|
 | adaptive | F1 learned weights (the paper's Robot A), shrunk towards equal weights by CV | `learner.retrieval.AdaptiveRetriever` |
-| unshrunk | F1 with no shrinkage (lambda = 0: the paper's plain LWR, without the no-harm guard) | the same, one lambda |
+| lwr | the paper's Robot A: plain LWR in the feature-distance space (no shrinkage, no cross-validation) | `learner.retrieval.LWRRetriever` |
 | knn | equal weights (Robot B) | `learner.retrieval.KNNRetriever` |
 | random | k random cases (Robot C) | `learner.retrieval.RandomRetriever` |
 | rrelieff | RReliefF weights on the solution distance | `learner.relief` |
@@ -28,9 +28,8 @@ from learner.core import Learner
 from learner.library import CaseLibrary
 
 DEFAULT_SPEC = Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
-STRATEGIES = ("adaptive", "knn", "random", "unshrunk", "rrelieff", "softnn", "f2", "ask")
-RETRIEVER_OF = {"f2": "adaptive", "ask": "adaptive", "unshrunk": "adaptive"}
-UNSHRUNK_LAMBDAS = (0.0,)
+STRATEGIES = ("adaptive", "knn", "random", "lwr", "rrelieff", "softnn", "f2", "ask")
+RETRIEVER_OF = {"f2": "adaptive", "ask": "adaptive"}
 ASK_QUANTILE = 0.7
 TUNING_NOTE = ("Tuned on them: the `ask` learner's help threshold, predicted error > {ask_threshold:.3f} "
                "(the {ask_quantile:.0%} quantile of the adaptive learner's predicted error over "
@@ -51,11 +50,7 @@ def make_learner(strategy: str, library_path: Path, k: int, seed: int) -> Learne
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}; known: {', '.join(STRATEGIES)}")
     library = CaseLibrary(library_path, task="slingshot")
-    darwin = Learner(spec_text(strategy), library, strategy=RETRIEVER_OF.get(strategy, strategy), k=k, seed=seed)
-    if strategy == "unshrunk":
-        darwin.retriever.learner.lambdas = UNSHRUNK_LAMBDAS
-        darwin.fit()
-    return darwin
+    return Learner(spec_text(strategy), library, strategy=RETRIEVER_OF.get(strategy, strategy), k=k, seed=seed)
 
 
 def tuned_parameters(tuning_levels: list[str], teacher: str, seed: int = 10_000) -> dict:

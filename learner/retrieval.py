@@ -1,9 +1,10 @@
 """Retrieval strategies with one scikit-learn-like interface: `fit(store)` on the library's encoded
 cases, then `query(problem, k)`.
 
-- `AdaptiveRetriever`: weights learned by `weights.WeightLearner` (the paper's proposed method);
-- `KNNRetriever`: equal weights;
-- `RandomRetriever`: k cases uniformly at random.
+- `AdaptiveRetriever`: weights learned by `weights.WeightLearner`, cross-validated (Robot A);
+- `KNNRetriever`: equal weights (Robot B);
+- `RandomRetriever`: k cases uniformly at random (Robot C);
+- `LWRRetriever`: the paper's own Robot A, its plain locally weighted regression.
 
 A query computes each feature's metric once over the whole store (vectorised), sums them with the
 weights and selects the k smallest in linear time, breaking ties at random with the seeded generator.
@@ -252,6 +253,19 @@ class AdaptiveRetriever(Retriever):
         return self.learner.fit(D, Y, anchors, cands, warm=previous, extra=extra, n_cases=n)
 
 
+class LWRRetriever(AdaptiveRetriever):
+    """The paper's Robot A: locally weighted regression in the feature-distance space with no guard, the
+    weights fitted to the solution distance over each case's nearest cases, the nearest set restated
+    under the current weights each round, and used as they come out (no shrinkage, no cross-validation).
+    Its one liberty: weights are kept >= 0 (a negative weight would make a more different feature count
+    as more similar)."""
+    strategy = "lwr"
+
+    def __init__(self, spec, k: int | None = None, seed: int = 0, max_anchors: int = MAX_ANCHORS):
+        super().__init__(spec, k, seed, max_anchors)
+        self.learner.lambdas, self.learner.union = (0.0,), False
+
+
 class RandomRetriever(Retriever):
     """k cases uniformly at random (the paper's random robot). Distances are reported with equal
     weights; the confidence is the mean solution distance between random pairs."""
@@ -293,7 +307,8 @@ def reuse_outcome_pairs(space: FeatureSpace, store: CaseStore, trials: CaseStore
     return d, 1.0 - np.clip(utility, 0.0, 1.0)
 
 
-STRATEGY_CLASSES = {"adaptive": AdaptiveRetriever, "knn": KNNRetriever, "random": RandomRetriever}
+STRATEGY_CLASSES = {"adaptive": AdaptiveRetriever, "knn": KNNRetriever, "random": RandomRetriever,
+                    "lwr": LWRRetriever}
 
 
 def make_retriever(spec, strategy: str | None = None, k: int | None = None, seed: int = 0) -> Retriever:
@@ -305,5 +320,5 @@ def make_retriever(spec, strategy: str | None = None, k: int | None = None, seed
     return cls(spec, k=k, seed=seed)
 
 
-__all__ = ["AdaptiveRetriever", "KNNRetriever", "RandomRetriever", "Retrieval", "EmptyLibraryError",
+__all__ = ["AdaptiveRetriever", "KNNRetriever", "LWRRetriever", "RandomRetriever", "Retrieval", "EmptyLibraryError",
            "make_retriever", "top_k", "FeatureSpace"]

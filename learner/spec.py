@@ -35,7 +35,7 @@ from learner.extraction import ExtractionError, FeatureExtractor, compile_xpath
 from learner.outcome import OutcomeError, OutcomeReader
 from learner.xmlsafe import XmlProblem
 
-STRATEGIES = ("adaptive", "knn", "random")
+STRATEGIES = ("adaptive", "knn", "random", "lwr")
 TARGETS = ("solution-distance", "reuse-outcome")
 REUSE_METHODS = ("weighted-mean", "best-outcome")
 

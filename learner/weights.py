@@ -194,13 +194,14 @@ class WeightLearner:
 
     def __init__(self, learned, fixed, k_e: int = 10, rounds: int = 3, lambdas=LAMBDAS, folds: int = 5,
                  seed: int = 0, recheck_growth: float = RECHECK_GROWTH, twin_distance: float = TWIN_DISTANCE,
-                 cv_rounds: int = 2):
+                 cv_rounds: int = 2, union: bool = True):
         self.learned = np.asarray(learned, bool)
         self.fixed = np.where(self.learned, 0.0, np.asarray(fixed, float))
         self.L = np.flatnonzero(self.learned)
         self.F = np.flatnonzero(~self.learned & (self.fixed > 0))
         self.k_e, self.rounds, self.lambdas, self.folds = k_e, rounds, tuple(lambdas), folds
         self.cv_rounds = cv_rounds
+        self.union = union  # E = neighbours under equal UNION current weights (False: current only, the paper's)
         self.rng = np.random.default_rng(seed)
         self.recheck_growth = recheck_growth
         self.twin_distance = twin_distance
@@ -278,7 +279,8 @@ class WeightLearner:
             w, _ = self._theta_to_weights(theta0)
         for r in range(rounds or self.rounds):
             if r > 0 or theta0 is not None:
-                pairs = _union(e_eq, nearest_pairs(scores(D, w), allowed, self.k_e), Y.size)
+                pairs = nearest_pairs(scores(D, w), allowed, self.k_e)
+                pairs = _union(e_eq, pairs, Y.size) if self.union else pairs
             if len(pairs) == 0:
                 return self.equal, pairs, None, True
             theta = self._solve(*self._normal(*self._design(D, Y, pairs, extra)), lam, theta)

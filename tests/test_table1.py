@@ -13,7 +13,7 @@ from bench.report import SHOT_COLUMNS, shown
 from web_tablet.levels import bundled_level_paths
 
 DIRECT = str(bundled_level_paths()[0])
-STRATEGIES = ("adaptive", "knn", "random", "rrelieff", "softnn", "ask")  # unshrunk and f2 are adaptive's kin
+STRATEGIES = ("adaptive", "knn", "random", "rrelieff", "softnn", "ask")  # lwr and f2 are adaptive's kin
 
 
 @pytest.fixture(scope="module")

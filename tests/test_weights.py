@@ -244,3 +244,41 @@ def test_held_out_error_of_equally_near_cases_is_their_mean_whatever_their_order
     for Y in (np.array([[0.0, 1.0, 0.3]], np.float32), np.array([[1.0, 0.0, 0.3]], np.float32)):
         err = WeightLearner([True], [0.0])._held_out_errors(D, Y, np.ones((1, 3), bool), [np.ones(1)])
         np.testing.assert_allclose(err, [[0.5]])
+
+
+def paper_lwr(D, Y, k_e=10, passes=3, steps=4000) -> np.ndarray:
+    """The paper's LWR (Section IV-C) written out plainly: every case is a query point, E its k_e nearest
+    cases under the current weights; w = (w0, w1..wK) minimises 1/2 sum over E of (Delta - w0 - w.d)^2 by
+    gradient descent (kept >= 0); then E is restated and the descent repeated."""
+    K, m, c = D.shape
+    theta = np.r_[0.0, np.ones(K)]
+    for _ in range(passes):
+        s = np.einsum("k,kmc->mc", theta[1:], D.astype(float))
+        np.fill_diagonal(s, np.inf)
+        near = np.argsort(s, axis=1)[:, :k_e]
+        rows = np.repeat(np.arange(m), k_e)
+        X = np.hstack([np.ones((len(rows), 1)), D[:, rows, near.ravel()].T.astype(float)])
+        y = Y[rows, near.ravel()].astype(float)
+        step = len(y) / np.linalg.eigvalsh(X.T @ X)[-1]
+        for _ in range(steps):
+            theta -= step * X.T @ (X @ theta - y) / len(y)
+            theta[1:] = np.maximum(theta[1:], 0.0)
+    return theta[1:]
+
+
+def test_lwr_is_the_papers_locally_weighted_regression():
+    from learner.retrieval import FeatureSpace, LWRRetriever
+
+    for seed in range(2):
+        rng = np.random.default_rng(seed)
+        spec = parse_spec(synthetic_spec(8))
+        x, y, _ = sparse_task(80, rng)
+        store = fitted_library(spec, x, y).store()
+        lwr = LWRRetriever(spec, seed=seed).fit(store)
+        _, _, D, Y = lwr.pairs(FeatureSpace(spec, store), store, len(store))
+        expected = paper_lwr(D, Y)
+        got = lwr.model_.fit.weights
+        assert lwr.model_.fit.cv_errors == {} and lwr.model_.fit.shrinkage == 0.0
+        cosine = got @ expected / (np.linalg.norm(got) * np.linalg.norm(expected))
+        assert cosine > 0.995, (got, expected)
+        assert got[:3].sum() > 0.7 * got.sum()
