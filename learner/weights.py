@@ -319,6 +319,8 @@ class WeightLearner:
             # round, the neighbours under this fold's unshrunk weights (one design, one solve per lambda)
             w0, pairs, theta, _ = self._fit_one(D, Y, allowed_train, 0.0, e_eq, extra=extra_train,
                                                 rounds=self.cv_rounds)
+            if len(pairs) == 0:  # no training pair in this fold: it cannot tell the lambdas apart
+                continue
             G, h = self._normal(*self._design(D, Y, pairs, extra_train))
             mu = self._equal_fit(G, h)
             ws = {}

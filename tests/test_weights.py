@@ -282,3 +282,17 @@ def test_lwr_is_the_papers_locally_weighted_regression():
         cosine = got @ expected / (np.linalg.norm(got) * np.linalg.norm(expected))
         assert cosine > 0.995, (got, expected)
         assert got[:3].sum() > 0.7 * got.sum()
+
+
+def test_a_fold_without_training_pairs_is_skipped_cleanly():
+    """Three twins and one other case: holding out the twins leaves a single case to train on, with no
+    pair; the fit still ends with finite weights and no numerical warning."""
+    import warnings
+
+    spec = parse_spec(synthetic_spec(3))
+    x = np.array([[0.2, 0.5, 0.5]] * 3 + [[0.9, 0.1, 0.4]])
+    lib = fitted_library(spec, x, np.array([0.1, 0.15, 0.12, 0.8]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fit = AdaptiveRetriever(spec, seed=0).fit(lib.store()).model_.fit
+    assert np.all(np.isfinite(fit.weights)) and np.all(np.isfinite(fit.calibration))
