@@ -50,6 +50,7 @@ from app.motion import MotionPlayer
 from app.replay import outcome_dict
 from app.scene import FrameView, GameView
 from app.worker import LearnerThread
+from web_tablet.ballistics import solution_launch
 from web_tablet.level import LevelError, load_level
 from web_tablet.packets import ShotResultPacket, StatePacket, TouchPacket, parse_packet
 from web_tablet.screen import DRAG_RADIUS_PX, TOUCH_RADIUS_PX
@@ -345,12 +346,12 @@ class Session:
             self.revision += 1
             turn = self._turn_started
 
-            screen, rest = self.tablet.screen, self.body.rest_pose()
+            screen, game, rest = self.tablet.screen, self.tablet.game, self.body.rest_pose()
 
             def job():
                 proposal = self.learner.propose(state_xml)
                 everyone = self.learner.retrieve(state_xml, k=max(1, self.learner.library.count("demonstration")))
-                start_px, end_px = screen.drag_for_launch(*solution_launch(proposal.solution))
+                start_px, end_px = screen.drag_for_launch(*solution_launch(proposal.solution, game))
                 plan = self.body.plan(start_px, end_px, rest)
                 distances = dict(zip((int(i) for i in everyone.case_ids), map(float, everyone.distances)))
                 return proposal, distances, (plan, start_px, end_px)
@@ -739,9 +740,3 @@ def packet_topic(packet) -> tuple[str, dict]:
     return "/tablet/shot_result", {k: getattr(packet, k) for k in (
         "seq", "touch_seq", "level", "attempt", "score_gained", "score", "pigs_killed", "blocks_destroyed",
         "won", "lost")}
-
-
-def solution_launch(solution: dict) -> tuple[float, float]:
-    """The launch (angle degrees, power) in a retrieved solution."""
-    return float(solution["angle"]), float(solution["power"])
-

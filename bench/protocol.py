@@ -29,8 +29,8 @@ from bench.learners import make_learner
 from bench.stopping import Attempt, stop_reason
 from bench.teachers import Novice, make_teacher
 from learner.retrieval import AdaptiveRetriever, KNNRetriever
-from learner.reuse import adapt
 from robot.gesture import plan_touch
+from web_tablet.ballistics import solution_launch
 from web_tablet.level import load_level
 from web_tablet.screen import MIN_POWER, px_to_uv
 from web_tablet.tablet import Tablet
@@ -154,9 +154,9 @@ class Run:
                 tablet.game.restore(snap)
                 asked += 1
                 retrieval = self.learner.retrieve(state)
-            solution = self.solution(retrieval)
-            gap = self.reach.plan(*drag(tablet, solution["angle"], solution["power"]))
-            touch, result = fire(tablet, solution["angle"], solution["power"], "robot")
+            angle, power = solution_launch(self.solution(state, retrieval), tablet.game)
+            gap = self.reach.plan(*drag(tablet, angle, power))
+            touch, result = fire(tablet, angle, power, "robot")
             self.learner.record_trial(state, touch.packet, result, reused=retrieval.case_ids[0],
                                       provenance={"source": "robot", "level": level,
                                                   "session": self.job.label()})
@@ -168,10 +168,9 @@ class Run:
             shot += 1
         return Attempt(tablet.game.score, tablet.game.phase == "won"), asked
 
-    def solution(self, retrieval, method: str | None = None) -> dict:
-        retriever = self.learner.retriever
-        return adapt(retriever.spec, retriever.model_.store, retrieval.rows, retrieval.distances,
-                     list(retrieval.weights.values()), method)
+    def solution(self, state: str, retrieval, method: str | None = None) -> dict:
+        """Darwin's reuse of what he retrieved in this state (adapted to it if his learner adapts)."""
+        return self.learner.retriever.solution(self.learner.encode_problem(state), retrieval, method)
 
     def teach_level(self, i: int) -> None:
         attempts: list[Attempt] = []
@@ -205,8 +204,8 @@ class Run:
                     self.result.diagnostics.append(self.compare_with_equal(equal, problem, retrieval, k))
                     for reuse in self.job.reuses:
                         tablet.game.restore(snap)
-                        sol = self.solution(retrieval, reuse)
-                        touch, _ = fire(tablet, sol["angle"], sol["power"], "robot")
+                        touch, _ = fire(tablet, *solution_launch(self.solution(state, retrieval, reuse), tablet.game),
+                                        "robot")
                         row = shot_row("query", self.names[i], tablet, touch.angle, touch.power, source="robot",
                                        query=f"{self.names[i]}#{q}", k=k, reuse=reuse,
                                        confidence=round(retrieval.confidence, 4))

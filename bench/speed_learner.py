@@ -25,6 +25,7 @@ from learner.library import CaseLibrary
 from learner.retrieval import AdaptiveRetriever, KNNRetriever
 from learner.spec import load_spec
 from web_tablet import packets
+from web_tablet.ballistics import first_contact
 from web_tablet.game import Game
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
@@ -41,7 +42,8 @@ def synthetic_case(rng: np.random.Generator) -> tuple[dict, dict]:
                "birdsLeft": int(rng.integers(0, 5)), "pigsLeft": n_pigs, "pigs": pigs}
     target = pigs[0] if pigs else (5.0, -3.0)
     solution = {"angle": float(np.clip(10 + 4 * target[0] + 6 * target[1] + rng.normal(0, 2), -80, 85)),
-                "power": float(np.clip(0.5 + 0.04 * target[0] + rng.normal(0, 0.03), 0.05, 1.0))}
+                "power": float(np.clip(0.5 + 0.04 * target[0] + rng.normal(0, 0.03), 0.05, 1.0)),
+                "aim": [(target[0] - 0.3, target[1] + 0.1)]}
     return problem, solution
 
 
@@ -108,7 +110,7 @@ def _real_packets():
     game = Game(load_level(bundled_level_paths()[-1]), seed=0)
     state = packets.state_packet(game, 1, 0)
     touch = packets.touch_packet(2, 0.0, "teacher", game.level.name, 0, (212.0, 540.0, 0.0),
-                                 (150.0, 585.0, 0.6), (35.0, 0.8))
+                                 (150.0, 585.0, 0.6), (35.0, 0.8), aim=first_contact(game, 35.0, 0.8))
     return state, touch
 
 

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from learner.library import CaseLibrary, Provenance
 from learner.outcome import Outcome, OutcomeError, OutcomeReader
 from learner.retrieval import Retrieval, make_retriever
-from learner.reuse import adapt
 from learner.spec import Spec, parse_spec
 
 
@@ -116,11 +115,9 @@ class Learner:
     def propose(self, state_xml, k: int | None = None) -> Proposal:
         """Retrieve and reuse: the solution to perform in this state."""
         retriever = self.retriever
-        retrieval = retriever.query(self.library.encode_problem(state_xml), k)
-        store = retriever.model_.store
-        solution = adapt(retriever.spec, store, retrieval.rows, retrieval.distances,
-                         list(retrieval.weights.values()))
-        return Proposal(solution, retrieval, retriever.spec.reuse)
+        problem = self.library.encode_problem(state_xml)
+        retrieval = retriever.query(problem, k)
+        return Proposal(retriever.solution(problem, retrieval), retrieval, retriever.spec.reuse)
 
 
 def _as_spec(spec) -> Spec:

@@ -20,9 +20,12 @@ import numpy as np
 
 from learner import metrics
 from learner.columns import CaseStore, make_column
-from learner.weights import WeightFit, WeightLearner
+from learner.reuse import Adaptation, adapt, adapt_one, check_adaptation, local_slopes, numeric_design
+from learner.weights import MIN_CASES, WeightFit, WeightLearner, scores
 
 MAX_ANCHORS = 250            # cases whose neighbourhoods the weight fit regresses on
+ADAPT_NEIGHBOURS = 10        # cases the local linear fit of a solution on the problem spans
+ADAPT_CHECKS = 100           # held-out cases that show which adaptations of a solution pay
 MAX_PAIR_ELEMENTS = 8_000_000  # anchors x candidates x features held in memory by one fit
 PAIR_BLOCK = 1_000_000       # pairs whose distances are computed at once
 
@@ -78,11 +81,12 @@ class FeatureSpace:
 
     def pairwise_solution_distances(self, store: CaseStore, rows_a, rows_b) -> np.ndarray:
         """(len(rows_a), len(rows_b)) solution distances between every pair of the rows."""
-        total = 0.0
+        total = np.zeros((len(rows_a), len(rows_b)))
         for (f, m), share in zip(self.solution, self.solution_weights):
-            col = store.solution[f.name]
-            total = total + share * col.pairwise(m, self.solution_params[f.name], rows_a, col, rows_b)
-        return np.asarray(total, float)
+            if share > 0:  # a solution feature of weight 0 does not count in the distance
+                col = store.solution[f.name]
+                total += share * col.pairwise(m, self.solution_params[f.name], rows_a, col, rows_b)
+        return total
 
     def pair_distances(self, a: CaseStore, rows_a, b: CaseStore, rows_b) -> np.ndarray:
         """(N, K) distances between a[rows_a[i]] and b[rows_b[i]]."""
@@ -90,11 +94,12 @@ class FeatureSpace:
 
     def solution_distances(self, store: CaseStore, rows_a, rows_b) -> np.ndarray:
         """(N,) the spec's solution distance: the weighted mean of the solution features' metrics."""
-        total = 0.0
+        total = np.zeros(np.broadcast(np.asarray(rows_a), np.asarray(rows_b)).shape)
         for (f, m), share in zip(self.solution, self.solution_weights):
-            col = store.solution[f.name]
-            total = total + share * col.distance(m, self.solution_params[f.name], rows_a, col, rows_b)
-        return np.asarray(total, float)
+            if share > 0:  # a solution feature of weight 0 does not count in the distance
+                col = store.solution[f.name]
+                total = total + share * col.distance(m, self.solution_params[f.name], rows_a, col, rows_b)
+        return total
 
 
 def agreement(space: FeatureSpace, store: CaseStore, rows) -> float:
@@ -136,11 +141,13 @@ class _Model:
     space: FeatureSpace
     fit: WeightFit
     store: CaseStore
+    adaptation: Adaptation = Adaptation()  # how reuse adapts a retrieved solution (none: it copies)
 
 
 class Retriever(abc.ABC):
     """Base of the strategies; subclasses define `_fit_weights`."""
     strategy = "base"
+    adapts = False  # whether reuse adapts retrieved solutions to the query (where the library shows it pays)
 
     def __init__(self, spec, k: int | None = None, seed: int = 0, max_anchors: int = MAX_ANCHORS):
         self.spec = spec
@@ -152,6 +159,7 @@ class Retriever(abc.ABC):
         self.learner = WeightLearner([f.learned for f in spec.problem],
                                      [0.0 if f.weight is None else f.weight for f in spec.problem], seed=seed)
         self.model_: _Model | None = None
+        self._fit_pairs = None  # the last weight fit's (anchors, cands, D, Y), kept for the adaptation check
 
     @property
     def weights_(self) -> dict:
@@ -161,9 +169,65 @@ class Retriever(abc.ABC):
     def fit(self, store: CaseStore, trials: CaseStore | None = None) -> "Retriever":
         space = FeatureSpace(self.spec, store)
         n = len(store)
-        previous = self.model_.fit if self.model_ is not None else None
-        self.model_ = _Model(space, self._fit_weights(space, store, trials, n, previous), store)
+        previous = self.model_
+        fit = self._fit_weights(space, store, trials, n, previous.fit if previous is not None else None)
+        adaptation = self._fit_adaptation(space, store, fit, previous) if self.adapts else Adaptation()
+        self.model_ = _Model(space, fit, store, adaptation)
+        self._fit_pairs = None
         return self
+
+    def _fit_adaptation(self, space, store, fit: WeightFit, previous) -> Adaptation:
+        """Which adaptations of a retrieved solution pay on this library (`reuse.check_adaptation`), each
+        held-out case's neighbours taken under the fitted weights, its twins left out. Checked again
+        when the weights' lambda is (otherwise the previous choice stands)."""
+        if previous is not None and not fit.cv_errors and fit.n_cv and previous.fit.n_cv == fit.n_cv:
+            return previous.adaptation
+        if self._fit_pairs is None or len(store) < MIN_CASES:
+            return Adaptation()
+        anchors, cands, D, _ = self._fit_pairs
+        s = scores(D, fit.weights).astype(np.float64)
+        equal = self.learner.equal
+        s[(anchors[:, None] == cands[None, :]) | (scores(D, equal) <= self.learner.twin_distance * equal.sum())] = np.inf
+        s = s[:ADAPT_CHECKS]
+        k = min(ADAPT_NEIGHBOURS, s.shape[1])
+        order = np.argsort(s, axis=1, kind="stable")[:, :k]
+        near_s = np.take_along_axis(s, order, axis=1)
+        near = [cands[o[np.isfinite(d)]] for o, d in zip(order, near_s)]
+        return check_adaptation(self.spec, space, store, fit.weights, anchors[:ADAPT_CHECKS], near,
+                                [d[np.isfinite(d)] for d in near_s])
+
+    def solution(self, problem: dict, retrieval: Retrieval, method: str | None = None) -> dict:
+        """Reuse: the solution to perform for an encoded problem from what `query` retrieved for it. A
+        learner that adapts moves each retrieved solution to the problem first, as far as its library
+        showed that pays (`reuse.Adaptation`); the others copy (the paper's reuse)."""
+        model = self._model()
+        store, weights = model.store, list(retrieval.weights.values())
+        solutions = None
+        if model.adaptation:
+            qcols = query_columns(self.spec, problem)
+            w = model.fit.weights
+            X = numeric_design(self.spec, model.space, w, store.problem, np.arange(len(store)))
+            x_q = numeric_design(self.spec, model.space, w, qcols, [0])[0]
+            slopes = {}
+            if model.adaptation.linear:
+                rows, dist = self._nearest(model, qcols, ADAPT_NEIGHBOURS)
+                linear = [f for f in self.spec.solution if f.name in model.adaptation.linear]
+                slopes = local_slopes(self.spec, store, linear, X, rows, dist, w)
+            solutions = [adapt_one(self.spec, model.space, store, int(r), problem, model.adaptation, slopes,
+                                   X[int(r)], x_q) for r in retrieval.rows]
+        return adapt(self.spec, store, retrieval.rows, retrieval.distances, weights, method, solutions)
+
+    @staticmethod
+    def _nearest(model, qcols, k) -> tuple[np.ndarray, np.ndarray]:
+        """The k nearest cases by the model's weights, ties in row order (no random draw: reuse leaves
+        the retrieval's tie-breaking generator alone)."""
+        n = len(model.store)
+        s = np.zeros(n)
+        for w, d in zip(model.fit.weights, model.space.query_feature_distances(qcols, model.store, slice(0, n))):
+            if w:
+                s += w * d
+        rows = np.argsort(s, kind="stable")[:k]
+        return rows, s[rows]
 
     def _model(self) -> _Model:
         if self.model_ is None:
@@ -240,13 +304,15 @@ class KNNRetriever(Retriever):
 
 
 class AdaptiveRetriever(Retriever):
-    """Weights learned from the demonstrations (F1), or with the robot's trials too (F2)."""
+    """Weights learned from the demonstrations (F1), or with the robot's trials too (F2); reuse adapts
+    the retrieved solutions to the query where the library shows it pays."""
     strategy = "adaptive"
+    adapts = True
 
     def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
         if n < 2:
             return WeightFit(weights=self.learner.equal, n_cases=n)
-        anchors, cands, D, Y = self.pairs(space, store, n)
+        anchors, cands, D, Y = self._fit_pairs = self.pairs(space, store, n)
         extra = None
         if self.spec.target == "reuse-outcome" and trials is not None:
             extra = reuse_outcome_pairs(space, store, trials)
@@ -260,6 +326,7 @@ class LWRRetriever(AdaptiveRetriever):
     Its one liberty: weights are kept >= 0 (a negative weight would make a more different feature count
     as more similar)."""
     strategy = "lwr"
+    adapts = False
 
     def __init__(self, spec, k: int | None = None, seed: int = 0, max_anchors: int = MAX_ANCHORS):
         super().__init__(spec, k, seed, max_anchors)

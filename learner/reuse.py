@@ -10,10 +10,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from learner.columns import CaseStore
+from learner.metrics import PointSets
+
+RIDGE = 0.1  # the local linear fit's shrinkage of its slopes, relative to the inputs' spread
 
 
 def similarity_weights(distances, weights) -> np.ndarray:
@@ -60,16 +64,18 @@ def _combine(feature, values: list, weights):
     return int(round(mean)) if feature.type == "int" else mean
 
 
-def adapt(spec, store: CaseStore, rows, distances, weights, method: str | None = None) -> dict:
-    """The adapted solution (feature name -> value) from the retrieved rows of the store."""
+def adapt(spec, store: CaseStore, rows, distances, weights, method: str | None = None,
+          solutions: list[dict] | None = None) -> dict:
+    """The adapted solution (feature name -> value) from the retrieved rows of the store; `solutions`,
+    the rows' solutions already adapted to the query (default: as stored)."""
     method = method or spec.reuse
     rows = list(rows)
+    solutions = solutions if solutions is not None else [store.solution_value(r) for r in rows]
     if method == "best-outcome":
-        return store.solution_value(best_outcome_row(store, rows))
+        return solutions[rows.index(best_outcome_row(store, rows))]
     if method != "weighted-mean":
         raise ValueError(f"unknown reuse method {method!r}; known: weighted-mean, best-outcome")
     sim = similarity_weights(distances, weights)
-    solutions = [store.solution_value(r) for r in rows]
     return {f.name: _combine(f, [s[f.name] for s in solutions], sim) for f in spec.solution}
 
 
@@ -84,3 +90,159 @@ def best_outcome_row(store: CaseStore, rows) -> int:
         return (0, -math.log10(1.0 + max(score, 0.0)), -success, -killed, i)
 
     return min(enumerate(rows), key=key)[1]
+
+
+# ---------------------------------------------------------------- adapting to the query
+
+def followed(points, case_points, query_points, scale: float) -> list[tuple]:
+    """A solution's points moved to the query: each with the problem point of the case nearest it, by
+    that point's move to the query's problem point nearest it (unmoved where either is beyond `scale`:
+    nothing there corresponds)."""
+    pts = np.asarray(points, float).reshape(len(points), -1)
+    case = np.asarray(case_points, float).reshape(len(case_points), -1)
+    query = np.asarray(query_points, float).reshape(len(query_points), -1)
+    if not len(pts) or not len(case) or not len(query):
+        return [tuple(map(float, p)) for p in pts]
+    out = pts.copy()
+    for i, p in enumerate(pts):
+        d_case = np.linalg.norm(case - p, axis=1)
+        c = case[int(np.argmin(d_case))]
+        d_query = np.linalg.norm(query - c, axis=1)
+        j = int(np.argmin(d_query))
+        if d_case.min() <= scale and d_query[j] <= scale:
+            out[i] = p + (query[j] - c)
+    return [tuple(map(float, p)) for p in out]
+
+
+def numeric_design(spec, space, weights, columns: dict, rows) -> np.ndarray:
+    """(n, F) the numeric problem features that carry weight, at the given rows of the problem columns
+    (a store's, or a query's), each over its metric's span and times its retrieval weight (what the
+    metric counts as a difference): the inputs of the local linear fit of a solution on the problem."""
+    cols = []
+    for f, w in zip(spec.problem, weights):
+        if w > 0 and f.type in ("int", "float"):
+            p = space.params[f.name]
+            span = (p["max"] - p["min"]) if "min" in p and "max" in p else p.get("period", 1.0)
+            cols.append(np.asarray(columns[f.name].data(rows), float) * (w / (span or 1.0)))
+    return np.stack(cols, axis=1) if cols else np.zeros((len(rows), 0))
+
+
+def solution_delta(feature, values, origin) -> np.ndarray:
+    """values - origin for a numeric solution feature, the short way round for a circular one."""
+    d = np.asarray(values, float) - float(origin)
+    if feature.metric == "circular":
+        period = dict(feature.params).get("period", 360.0)
+        d = np.mod(d + period / 2.0, period) - period / 2.0
+    return d
+
+
+def linear_slopes(X: np.ndarray, y: np.ndarray, sim: np.ndarray, ridge: float = RIDGE) -> np.ndarray:
+    """Slopes of the similarity-weighted ridge fit y ~ c + X b over a neighbourhood, b shrunk towards 0
+    by `ridge` times the mean spread of the inputs (so a direction the neighbours barely vary in gets
+    a small correction, not a wild one)."""
+    if X.shape[1] == 0 or len(y) < 2:
+        return np.zeros(X.shape[1])
+    w = sim / sim.sum()
+    Xc, yc = X - w @ X, y - w @ y
+    A = (Xc * w[:, None]).T @ Xc
+    A += (ridge * float(np.mean(np.diag(A))) + 1e-12) * np.eye(X.shape[1])
+    return np.linalg.solve(A, (Xc * w[:, None]).T @ yc)
+
+
+@dataclass(frozen=True)
+class Adaptation:
+    """How the adaptive learner adapts a retrieved solution to the query, as checked on its library:
+    `follow`, the solution point sets moved with the problem points they follow; `linear`, the numeric
+    solution features corrected by a local linear fit on the numeric problem features; `checks`, per
+    feature tried, (error copying, error adapting, held-out cases) of the nearest case's solution."""
+    follow: frozenset = frozenset()
+    linear: frozenset = frozenset()
+    checks: dict = field(default_factory=dict)
+
+    def __bool__(self) -> bool:
+        return bool(self.follow or self.linear)
+
+
+def adaptable(spec) -> tuple[list, list]:
+    """The solution features that can adapt: point sets that follow a problem point set, and numbers."""
+    follow = [f for f in spec.solution if f.follows is not None]
+    linear = [f for f in spec.solution if f.type in ("int", "float") and f.metric in ("range", "circular")]
+    return follow, linear
+
+
+def adapt_one(spec, space, store, row: int, query: dict, adaptation: Adaptation, slopes: dict,
+              x_row=None, x_query=None) -> dict:
+    """The solution of the store's `row` adapted to the query problem: followed point sets moved, numeric
+    features corrected by `slopes` (feature -> b) times the query's numeric difference from the row."""
+    sol = store.solution_value(row)
+    for f in spec.solution:
+        if f.name in adaptation.follow:
+            scale = float(dict(next(p for p in spec.problem if p.name == f.follows).params).get("scale", np.inf))
+            sol[f.name] = followed(sol[f.name], store.problem[f.follows].value(row), query[f.follows], scale)
+        elif f.name in adaptation.linear and f.name in slopes and x_row is not None:
+            value = sol[f.name] + float(slopes[f.name] @ (x_query - x_row))
+            sol[f.name] = int(round(value)) if f.type == "int" else value
+    return sol
+
+
+def value_distance(space, feature, a, b) -> float:
+    """The solution metric between two values of one solution feature."""
+    metric, params = dict(space.solution)[feature], space.solution_params[feature.name]
+    if feature.type == "pointset":
+        def one(points):
+            pts = np.asarray(points, float).reshape(len(points), -1)
+            padded = np.full((1, max(len(pts), 1), len(feature.coords)), np.nan)
+            padded[0, :len(pts)] = pts
+            return PointSets.from_points(padded, np.array([len(pts)]))
+        return float(metric(one(a), one(b), **params)[0])
+    return float(metric(np.array([float(a)]), np.array([float(b)]), **params)[0])
+
+
+def check_adaptation(spec, space, store, weights, anchors, near, near_scores, min_gain: float = 1.0) -> Adaptation:
+    """Which adaptations pay, measured on the library: each held-out anchor's nearest case (`near[i]`,
+    its nearest non-twin cases, nearest first, with their weighted distances) is adapted to the anchor's
+    problem, and copying and adapting are compared by the feature's metric with the anchor's own
+    solution. An adaptation is used where its mean gain exceeds `min_gain` standard errors."""
+    follow_fs, linear_fs = adaptable(spec)
+    if not (follow_fs or linear_fs) or len(anchors) < 4:
+        return Adaptation()
+    everything = Adaptation(frozenset(f.name for f in follow_fs), frozenset(f.name for f in linear_fs))
+    X = numeric_design(spec, space, weights, store.problem, np.arange(len(store)))
+    gains: dict = {f.name: [] for f in follow_fs + linear_fs}
+    copies: dict = {f.name: [] for f in follow_fs + linear_fs}
+    for a, nb, sc in zip(anchors, near, near_scores):
+        nb = np.asarray(nb)
+        if len(nb) == 0:
+            continue
+        query, own = store.problem_value(int(a)), store.solution_value(int(a))
+        slopes = local_slopes(spec, store, linear_fs, X, nb, sc, weights)
+        j = int(nb[0])
+        adapted = adapt_one(spec, space, store, j, query, everything, slopes, X[j], X[int(a)])
+        copied = store.solution_value(j)
+        for f in follow_fs + linear_fs:
+            c = value_distance(space, f, own[f.name], copied[f.name])
+            copies[f.name].append(c)
+            gains[f.name].append(c - value_distance(space, f, own[f.name], adapted[f.name]))
+    checks, use = {}, set()
+    for name, g in gains.items():
+        g = np.asarray(g)
+        if len(g) < 2:
+            continue
+        se = g.std(ddof=1) / math.sqrt(len(g))
+        checks[name] = (float(np.mean(copies[name])), float(np.mean(copies[name]) - g.mean()), len(g))
+        if g.mean() > min_gain * se and g.mean() > 0:
+            use.add(name)
+    return Adaptation(frozenset(n for n in everything.follow if n in use),
+                      frozenset(n for n in everything.linear if n in use), checks)
+
+
+def local_slopes(spec, store, linear_fs, X, rows, distances, weights) -> dict:
+    """Per numeric solution feature, the local linear fit's slopes over the neighbourhood `rows`."""
+    if not linear_fs or X.shape[1] == 0 or len(rows) < 2:
+        return {}
+    sim = similarity_weights(distances, weights)
+    out = {}
+    for f in linear_fs:
+        values = store.solution[f.name].data(np.asarray(rows))
+        out[f.name] = linear_slopes(X[rows], solution_delta(f, values, values[0]), sim)
+    return out

@@ -60,6 +60,7 @@ class Feature:
     of: str | None = None      # element type of a vector
     length: int | None = None  # length of a vector
     coords: tuple = ()         # per-point XPaths of a point set (2 or 3)
+    follows: str | None = None  # solution point sets: the problem point set their points move with
 
     @property
     def type_key(self) -> str:
@@ -131,6 +132,8 @@ def _feature_xml(section, f: Feature) -> None:
     if f.length is not None:
         attrs["length"] = str(f.length)
     attrs["weight"] = "learn" if f.weight is None else repr(f.weight)
+    if f.follows is not None:
+        attrs["follows"] = f.follows
     e = etree.SubElement(section, "feature", attrs)
     etree.SubElement(e, "extract").text = f.extract
     for c in f.coords:
@@ -212,11 +215,27 @@ def _parse(text, source) -> tuple[Spec | None, list[XmlProblem]]:
                 strategy=re_.get("strategy"), k=int(re_.get("k", "1")),
                 target=re_.get("target", "solution-distance"), reuse=root.find("reuse").get("method"),
                 outcome=outcome, source=source)
+    _check_follows(spec, section_elements=root.find("solution").findall("feature"), loc=loc, problems=problems)
     if spec.target == "reuse-outcome" and outcome is None:
         problems.append(loc.problem(re_, "target 'reuse-outcome' needs an <outcome> section", "target"))
     if spec.reuse == "best-outcome" and outcome is None:
         problems.append(loc.problem(root.find("reuse"), "reuse 'best-outcome' needs an <outcome> section", "method"))
     return spec, problems
+
+
+def _check_follows(spec: Spec, section_elements, loc, problems) -> None:
+    """A solution point set follows a problem point set with as many coordinates."""
+    problem = {f.name: f for f in spec.problem}
+    by_name = {e.get("name"): e for e in section_elements}
+    for f in spec.solution:
+        if f.follows is None:
+            continue
+        target = problem.get(f.follows)
+        if target is None or target.type != "pointset" or len(target.coords) != len(f.coords):
+            why = ("is no problem feature" if target is None else "is not a point set" if target.type != "pointset"
+                   else f"has {len(target.coords)} coordinates, not {len(f.coords)}")
+            problems.append(loc.problem(by_name[f.name], f"solution feature {f.name!r}: follows {f.follows!r}, which "
+                                                         f"{why}", "follows"))
 
 
 def _text(e):
@@ -275,11 +294,14 @@ def _feature(e, section: str, loc, problems) -> Feature | None:
         problems.append(loc.problem(e, f"{where}: weight must be finite", "weight"))
     me = e.find("metric")
     params = _metric_params(me, type_ if type_ != "vector" else f"vector:{of}", where, loc, problems)
+    follows = e.get("follows")
+    if follows is not None and (section != "solution" or type_ != "pointset"):
+        problems.append(loc.problem(e, f"{where}: 'follows' applies to solution point sets only", "follows"))
     if len(problems) > n_before:
         return None
     return Feature(name=name, type=type_, extract=extract.text.strip(), metric=me.get("name"),
                    params=params, weight=weight, of=of, length=int(length) if length else None,
-                   coords=tuple(c.text.strip() for c in coords))
+                   coords=tuple(c.text.strip() for c in coords), follows=follows)
 
 
 def _metric_params(me, type_key, where, loc, problems) -> tuple:

@@ -58,3 +58,41 @@ def test_full_power_45_degree_range_is_the_published_21_2_units():
     sols = ballistics.solutions_through(level, (x0 + 21.2, y0))
     assert len(sols) == 2 and all(abs(a - 45.0) < 5.0 for a, _ in sols)   # both arcs near 45
     assert ballistics.solutions_through(level, (x0 + 21.4, y0)) == []
+
+
+WALL = (b'<Level width="2"><Camera x="0" y="0" minWidth="20" maxWidth="25"/><Birds><Bird type="BirdRed"/>'
+        b'</Birds><Slingshot x="-8" y="-2.5"/><GameObjects>'
+        b'<Block type="RectFat" material="stone" x="0" y="-3.075" rotation="90"/>'
+        b'<Pig type="BasicSmall" material="" x="4" y="-3.265" rotation="0"/></GameObjects></Level>')
+
+
+def test_first_contact_is_where_the_flight_first_touches_the_world():
+    """The aim of a launch: on its free flight, the first step whose bird touches something (the step
+    before touches nothing); a flat shot meets the wall, a lob clears it and comes down beyond."""
+    from web_tablet.catalog import BIRD_TYPES
+
+    g = Game(parse_level(WALL, "wall.xml"))
+    r = BIRD_TYPES["BirdRed"].radius
+    for angle, power, expect in ((5.0, 1.0, "wall"), (55.0, 1.0, "beyond")):
+        aim = ballistics.first_contact(g, angle, power)
+        flight = ballistics.trajectory(g, angle, power)
+        i = flight.index(aim)
+        assert g.touches(aim, r) and not any(g.touches(p, r) for p in flight[1:i])
+        assert (abs(aim[0]) < 0.6) if expect == "wall" else (aim[0] > 0.6)
+
+
+def test_a_solution_is_launched_through_its_aim():
+    """The launch of a solution with an aim passes through it at the solution's power, on the arc
+    nearest the solution's angle; its own aim gives back the launch; without a game or an aim the
+    solution's angle and power are used as they are."""
+    g = Game(parse_level(WALL, "wall.xml"))
+    for angle, power in ((8.0, 1.0), (60.0, 0.9)):
+        aim = ballistics.first_contact(g, angle, power)
+        got = ballistics.solution_launch({"angle": angle, "power": power, "aim": [aim]}, g)
+        assert got == pytest.approx((angle, power), abs=1e-6)
+        moved = (aim[0] + 0.5, aim[1])
+        a, p = ballistics.solution_launch({"angle": angle, "power": power, "aim": [moved]}, g)
+        assert p == power and abs(ballistics._miss(g.anchor, a, p, moved)) < 1e-6 and abs(a - angle) < 15
+    assert ballistics.solution_launch({"angle": 8.0, "power": 1.0, "aim": [(1.0, 0.0)]}) == (8.0, 1.0)
+    assert ballistics.solution_launch({"angle": 8.0, "power": 1.0, "aim": []}, g) == (8.0, 1.0)
+    assert ballistics.solution_launch({"angle": 8.0, "power": 0.3, "aim": [(30.0, 5.0)]}, g) == (8.0, 0.3)

@@ -12,6 +12,7 @@ from learner.library import CaseLibrary
 from learner.outcome import Outcome
 from learner.spec import check_spec, load_spec
 from web_tablet import packets
+from web_tablet.ballistics import first_contact
 from web_tablet.game import Game
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
@@ -29,7 +30,7 @@ def played():
         game = Game(load_level(path), seed=0)
         before = packets.state_packet(game, 1, index)
         touch = packets.touch_packet(2, game.time, "teacher", game.level.name, game.attempt,
-                                     (212.0, 540.0, 0.0), (150.0, 585.0, 0.6), SHOT)
+                                     (212.0, 540.0, 0.0), (150.0, 585.0, 0.6), SHOT, aim=first_contact(game, *SHOT))
         outcome = game.launch(*SHOT)
         result = packets.shot_result_packet(3, game.time, game.level.name, 2, outcome)
         after = packets.state_packet(game, 4, index)
@@ -53,7 +54,8 @@ def test_features_extracted_match_the_game(tmp_path, played):
         assert problem["pigs"] == [(p["x"], p["y"]) for p in truth.pigs] and truth.pigs
         cid = learner.acquire(before, touch, {"source": "teacher", "level": name})
         (angle, power) = SHOT
-        assert learner.library.case(cid).solution == {"angle": angle, "power": power}
+        aim = packets.parse_touch_packet(touch).aim
+        assert learner.library.case(cid).solution == {"angle": angle, "power": power, "aim": [list(aim)]}
         got = learner.outcome(result)
         assert got == Outcome(outcome.score_gained, outcome.pigs_killed, outcome.won)
         learner.revise(cid, result)

@@ -57,6 +57,7 @@ def test_touch_packet_accepted_and_refused_round_trip(tablet):
     assert (t.accepted, t.source, t.level, t.attempt) == (True, "robot", "04-mixed", 0)
     assert t.angle == pytest.approx(30.0) and t.power == pytest.approx(0.75)
     assert t.start == (start[0], start[1], 0.0) and t.end == (end[0], end[1], 0.62)
+    assert t.aim is not None and t.aim[0] > tablet.game.anchor[0]  # where the flight first met the world
     r = packets.parse_shot_result_packet(result)
     assert r.touch_seq == t.seq and r.seq == t.seq + 1 and r.attempt == 1
     assert r.score == tablet.game.score and r.birds_left == tablet.game.birds_left
@@ -203,3 +204,10 @@ def test_mangled_packets_parse_or_raise_packet_error():
         except PacketError:
             errors += 1
     assert errors > 300
+
+
+def test_a_touch_packet_without_an_aim_still_parses():
+    """Older touch packets carry no <aim>: they parse, with no aim."""
+    text = packets.touch_packet(3, 1.0, "teacher", "01-direct", 0, (1.0, 2.0, 0.0), (3.0, 4.0, 0.5), (30.0, 0.5))
+    t = packets.parse_touch_packet(text)
+    assert "<aim" not in text and t.aim is None and t.accepted and t.angle == 30.0

@@ -82,3 +82,109 @@ def test_best_outcome_among_k():
     assert adapt(SPEC, unknown, [1, 0], [0.0, 0.1], [1.0], "best-outcome")["heading"] == 20.0
     with pytest.raises(ValueError, match="unknown reuse method"):
         adapt(SPEC, store, [0], [0.0], [1.0], "median")
+
+
+# ---------------------------------------------------------------- adapting to the query (adaptive learner)
+
+def linear_task(n, rng, slope=0.6, noise=0.003):
+    """4 features; the solution depends linearly on x0 alone, y = 0.2 + slope * x0."""
+    x = rng.uniform(0, 1, (n, 4))
+    return x, 0.2 + slope * x[:, 0] + rng.normal(0, noise, n)
+
+
+def reuse_error(retriever, lib, xq, yq) -> float:
+    """Mean |reused y - true y| over fresh queries, k = 1 (the solution of the nearest case, as reuse
+    gives it)."""
+    errs = []
+    for q, t in zip(xq, yq):
+        problem = {f"x{j}": float(v) for j, v in enumerate(q)}
+        errs.append(abs(retriever.solution(problem, retriever.query(problem, 1))["y"] - t))
+    return float(np.mean(errs))
+
+
+def synthetic(x, y, strategy):
+    from learner.library import CaseLibrary
+    from learner.retrieval import make_retriever
+    from learner_specs import synthetic_packets, synthetic_spec
+
+    spec = parse_spec(synthetic_spec(x.shape[1]))
+    lib = CaseLibrary(":memory:", "synthetic")
+    lib.reencode(spec)
+    lib.add_cases(synthetic_packets(x, y))
+    return make_retriever(spec, strategy, seed=0).fit(lib.store()), lib
+
+
+def test_adaptive_reuse_follows_a_solution_linear_in_a_feature():
+    """Copying the nearest case's y misses by the slope times the query's difference in x0; the adaptive
+    learner's local linear fit over the neighbours corrects for it (kNN copies)."""
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        x, y = linear_task(30, rng)
+        xq, yq = linear_task(100, rng, noise=0.0)
+        ada, lib = synthetic(x, y, "adaptive")
+        knn, _ = synthetic(x, y, "knn")
+        assert "y" in ada.model_.adaptation.linear
+        assert reuse_error(ada, lib, xq, yq) < 0.5 * reuse_error(knn, lib, xq, yq)
+
+
+def test_adaptive_reuse_copies_where_adapting_does_not_pay():
+    """Where the solution does not follow the problem linearly (a different y for every state, no
+    trend), the library shows that a local fit only adds noise, so the adaptive learner copies."""
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        x = rng.uniform(0, 1, (40, 4))
+        y = np.sign(np.sin(25 * x[:, 0])) * 0.3 + 0.5
+        ada, _ = synthetic(x, y, "adaptive")
+        assert "y" not in ada.model_.adaptation.linear
+
+
+FOLLOW_SPEC = """<taskSpec name="follow">
+  <problem packet="p">
+    <feature name="targets" type="pointset"><extract>/p/t</extract><coord>number(@x)</coord>
+      <coord>number(@y)</coord><metric name="pointset" scale="3"/></feature>
+    <feature name="noise" type="float"><extract>number(/p/@n)</extract><metric name="range" min="0" max="1"/></feature>
+  </problem>
+  <solution packet="s">
+    <feature name="effort" type="float"><extract>number(/s/@e)</extract><metric name="range" min="0" max="1"/></feature>
+    <feature name="aim" type="pointset" weight="0" follows="targets"><extract>/s/a</extract>
+      <coord>number(@x)</coord><coord>number(@y)</coord><metric name="pointset" scale="3"/></feature>
+  </solution>
+  <retrieval strategy="adaptive" k="1"/><reuse method="weighted-mean"/>
+</taskSpec>"""
+
+
+def follow_cases(n, rng):
+    """A target somewhere on a 10 x 4 field and a second one to the right; the demonstrated aim is
+    always a little short of the first target, whatever the effort."""
+    out = []
+    for _ in range(n):
+        t = np.array([rng.uniform(0, 10), rng.uniform(0, 4)])
+        other = t + [rng.uniform(3, 5), 0.0]
+        aim = t + [-0.3, 0.1] + rng.normal(0, 0.02, 2)
+        state = f'<p n="{rng.uniform():.4f}"><t x="{t[0]:.4f}" y="{t[1]:.4f}"/><t x="{other[0]:.4f}" y="{other[1]:.4f}"/></p>'
+        touch = f'<s e="{rng.uniform():.4f}"><a x="{aim[0]:.4f}" y="{aim[1]:.4f}"/></s>'
+        out.append((state, touch, t + [-0.3, 0.1]))
+    return out
+
+
+def test_a_solution_point_follows_the_problem_point_it_was_aimed_at():
+    """The aim of a reused shot moves with the target it was aimed at: the adaptive learner's aim lands
+    a little short of the query's own target; copying lands where the old target was."""
+    from learner.library import CaseLibrary
+    from learner.retrieval import make_retriever
+
+    rng = np.random.default_rng(4)
+    spec = parse_spec(FOLLOW_SPEC)
+    lib = CaseLibrary(":memory:", "follow")
+    lib.reencode(spec)
+    lib.add_cases([(s, t, None, None) for s, t, _ in follow_cases(40, rng)])
+    ada = make_retriever(spec, "adaptive", seed=0).fit(lib.store())
+    knn = make_retriever(spec, "knn", seed=0).fit(lib.store())
+    assert "aim" in ada.model_.adaptation.follow
+    errors = {"adaptive": [], "knn": []}
+    for state, _, truth in follow_cases(60, rng):
+        problem = lib.encode_problem(state)
+        for name, r in (("adaptive", ada), ("knn", knn)):
+            aim = r.solution(problem, r.query(problem, 1))["aim"][0]
+            errors[name].append(np.linalg.norm(np.subtract(aim, truth)))
+    assert np.mean(errors["adaptive"]) < 0.1 < 0.5 < np.mean(errors["knn"])

@@ -52,8 +52,22 @@ def test_to_xml_round_trips():
 def test_default_slingshot_spec_has_participant_3_features():
     spec = load_spec(DEFAULT_SPEC)
     assert spec.problem_names == ["score", "level", "birdsLeft", "pigsLeft", "pigs"]
-    assert spec.solution_names == ["angle", "power"]
+    assert spec.solution_names == ["angle", "power", "aim"]
     assert [f.type for f in spec.problem] == ["int", "string", "int", "int", "pointset"]
+    aim = spec.solution[2]
+    assert (aim.type, aim.follows, aim.weight) == ("pointset", "pigs", 0.0)
+
+
+def test_follows_names_a_problem_point_set_with_as_many_coordinates():
+    base = DEFAULT_SPEC.read_text()
+    for follows, why in (("ghost", "is no problem feature"), ("score", "is not a point set")):
+        text = base.replace('follows="pigs"', f'follows="{follows}"')
+        (err,) = errors_of(text)
+        assert err.startswith(f"s.xml:{pos(text, 'follows=')}: ") and why in err
+    text = base.replace('<feature name="score" type="int" weight="learn">',
+                        '<feature name="score" type="int" weight="learn" follows="pigs">')
+    (err,) = errors_of(text)
+    assert "'follows' applies to solution point sets only" in err
 
 
 def test_xml_syntax_error_has_line_and_column():

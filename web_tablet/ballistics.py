@@ -1,4 +1,5 @@
-"""Where a launched bird flies, and which launches pass through a given world point.
+"""Where a launched bird flies, where its flight first meets the world (its aim), and which launches pass
+through a given world point.
 
 The flight is the game's own: released `power` x the drag radius behind the anchor at 10 x power
 units/s (`web_tablet.game.launch_state`), under the single gravity `catalog.G`, integrated by Chipmunk's
@@ -77,3 +78,37 @@ def solutions_through(level_or_game, target_xy, power: float | None = None) -> l
                 a1 = mid
         found.append((0.5 * (a0 + a1), p))
     return found
+
+
+def first_contact(game: Game, angle_deg: float, power: float, seconds: float = 6.0) -> tuple[float, float]:
+    """The aim of a launch in the game's present state: the bird's centre at the first step its free
+    flight touches a live object, a platform or the ground (the last free-flight point if it touches
+    nothing within `seconds`, or leaves the world)."""
+    bird = game.next_bird() or "BirdRed"
+    radius = catalog.BIRD_TYPES[bird].radius
+    half = game.level.half_width
+    points = trajectory(game, angle_deg, power, seconds)
+    for p in points[1:]:
+        if abs(p[0]) > half or game.touches(p, radius):
+            return p
+    return points[-1]
+
+
+def launch_through(level_or_game, target_xy, power: float, near_angle: float) -> tuple[float, float] | None:
+    """The launch at this `power` whose flight passes through `target_xy`, on the arc nearest
+    `near_angle` (None when no launch at this power reaches it)."""
+    options = solutions_through(level_or_game, target_xy, power)
+    return min(options, key=lambda o: abs(o[0] - near_angle)) if options else None
+
+
+def solution_launch(solution: dict, game: Game | None = None) -> tuple[float, float]:
+    """The launch (angle degrees, power) of a solution. With the `game` in front of the player and an
+    `aim` in the solution (the point the shot should first meet, as the learner adapted it to this
+    state), the launch at the solution's power through that point on the arc nearest its angle."""
+    angle, power = float(solution["angle"]), float(solution["power"])
+    aim = solution.get("aim")
+    if game is not None and aim:
+        through = launch_through(game, aim[0], min(max(power, 1e-3), 1.0), angle)
+        if through is not None:
+            return float(through[0]), float(through[1])
+    return angle, power

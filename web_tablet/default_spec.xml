@@ -1,7 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- The default feature spec of the slingshot task: the features of the paper's participant #3.
      Problem (from the state packet): score, level, birds left, pigs left, pig locations.
-     Solution (from the touch packet): launch angle and power. Outcome: the shot-result packet.
+     Solution (from the touch packet): launch angle and power, and where the shot first meets the world.
+     Outcome: the shot-result packet.
      Values are selected as attributes (not through XPath number()), so Python reads the packet's
      decimals exactly. -->
 <taskSpec name="slingshot">
@@ -38,6 +39,14 @@
     <feature name="power" type="float" weight="1">
       <extract>/touch/launch/@power</extract>
       <metric name="range" min="0" max="1"/>
+    </feature>
+    <!-- where the shot first meets the world (task space). Weight 0: not part of the solution distance;
+         it follows the pigs when Darwin reuses a shot in another state, and the tablet aims through it -->
+    <feature name="aim" type="pointset" weight="0" follows="pigs">
+      <extract>/touch/launch/aim</extract>
+      <coord>@x</coord>
+      <coord>@y</coord>
+      <metric name="pointset" scale="3"/>
     </feature>
   </solution>
   <outcome packet="shotResult">

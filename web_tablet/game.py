@@ -648,6 +648,15 @@ class Game:
     def settled(self) -> bool:
         return self._w.settled()
 
+    def next_bird(self) -> str | None:
+        """The type of the bird on (or next for) the slingshot; None when none is left."""
+        return self._w.queue[0] if self._w.queue else None
+
+    def touches(self, point, radius: float) -> bool:
+        """Whether a ball of `radius` centred at `point` would touch a live object, a platform or the ground."""
+        hits = self._w.space.point_query((float(point[0]), float(point[1])), float(radius), pymunk.ShapeFilter())
+        return any(not h.shape.sensor for h in hits)
+
     # --- snapshots -----------------------------------------------------------------------------
 
     def _live(self) -> _World:

@@ -84,9 +84,10 @@ class StatePacket:
 # --- touch ---------------------------------------------------------------------------------------
 
 def touch_packet(seq: int, time: float, source: str, level: str, attempt: int, start, end,
-                 launch: tuple[float, float] | None, reason: str | None = None) -> str:
+                 launch: tuple[float, float] | None, reason: str | None = None,
+                 aim: tuple[float, float] | None = None) -> str:
     """A finished drag: `start`/`end` are (x px, y px, t s); `launch` (angle, power) if accepted, else
-    None with the `reason`."""
+    None with the `reason`; `aim`, for an accepted launch, where its flight first meets the world."""
     if source not in SOURCES:
         raise PacketError(f"touch@source {source!r} is not one of {', '.join(SOURCES)}")
     if (launch is None) == (reason is None):
@@ -97,7 +98,9 @@ def touch_packet(seq: int, time: float, source: str, level: str, attempt: int, s
     for tag, (x, y, t) in (("start", start), ("end", end)):
         etree.SubElement(root, tag, x=_f(x), y=_f(y), t=_f(t))
     if launch is not None:
-        etree.SubElement(root, "launch", accepted="true", angle=_f(launch[0]), power=_f(launch[1]))
+        el = etree.SubElement(root, "launch", accepted="true", angle=_f(launch[0]), power=_f(launch[1]))
+        if aim is not None:
+            etree.SubElement(el, "aim", x=_f(aim[0]), y=_f(aim[1]))
     else:
         etree.SubElement(root, "launch", accepted="false", reason=reason)
     return _text(root)
@@ -116,6 +119,7 @@ class TouchPacket:
     angle: float | None = None
     power: float | None = None
     reason: str | None = None
+    aim: tuple[float, float] | None = None  # where the launch's flight first meets the world
 
 
 # --- shot result ---------------------------------------------------------------------------------
@@ -265,6 +269,9 @@ def parse_touch_packet(text) -> TouchPacket:
         if p.angle == -90.0:
             raise PacketError("touch/launch@angle=-90.0 is outside (-90, 90]")
         p.power = _float(launch, "power", 0.0, 1.0)
+        aim = launch.find("aim")
+        if aim is not None:
+            p.aim = (_float(aim, "x"), _float(aim, "y"))
     else:
         p.reason = _choice(launch, "reason", REASONS)
     return p

@@ -9,6 +9,7 @@ import numbers
 from dataclasses import dataclass
 
 from web_tablet import packets
+from web_tablet.ballistics import first_contact
 from web_tablet.game import Game, ShotOutcome
 from web_tablet.level import Level
 from web_tablet.screen import Refusal, Screen
@@ -84,9 +85,10 @@ class Tablet:
             if isinstance(reading, Refusal):
                 reason, reading = str(reading), None
         seq = self._next_seq()
+        aim = None if reading is None else first_contact(self.game, *reading)
         text = packets.touch_packet(seq, self.game.time, source, self.level.name, self.game.attempt,
                                     (start_px[0], start_px[1], t_start), (end_px[0], end_px[1], t_end),
-                                    reading, reason)
+                                    reading, reason, aim)
         result = TouchResult(text, seq, reading is not None, *(reading or (None, None)), reason=reason)
         if reading is None:
             return result, None
