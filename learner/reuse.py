@@ -98,11 +98,11 @@ def followed(points, case_points, query_points, scale: float) -> list[tuple]:
     """A solution's points moved to the query: each with the problem point of the case nearest it, by
     that point's move to the query's problem point nearest it (unmoved where either is beyond `scale`:
     nothing there corresponds)."""
+    if not len(points) or not len(case_points) or not len(query_points):
+        return [tuple(map(float, p)) for p in points]
     pts = np.asarray(points, float).reshape(len(points), -1)
     case = np.asarray(case_points, float).reshape(len(case_points), -1)
     query = np.asarray(query_points, float).reshape(len(query_points), -1)
-    if not len(pts) or not len(case) or not len(query):
-        return [tuple(map(float, p)) for p in pts]
     out = pts.copy()
     for i, p in enumerate(pts):
         d_case = np.linalg.norm(case - p, axis=1)
@@ -128,8 +128,8 @@ def numeric_design(spec, space, weights, columns: dict, rows) -> np.ndarray:
 
 
 def solution_delta(feature, values, origin) -> np.ndarray:
-    """values - origin for a numeric solution feature, the short way round for a circular one."""
-    d = np.asarray(values, float) - float(origin)
+    """values - origin (broadcast) for a numeric solution feature, the short way round for a circular one."""
+    d = np.asarray(values, float) - np.asarray(origin, float)
     if feature.metric == "circular":
         period = dict(feature.params).get("period", 360.0)
         d = np.mod(d + period / 2.0, period) - period / 2.0
@@ -137,16 +137,19 @@ def solution_delta(feature, values, origin) -> np.ndarray:
 
 
 def linear_slopes(X: np.ndarray, y: np.ndarray, sim: np.ndarray, ridge: float = RIDGE) -> np.ndarray:
-    """Slopes of the similarity-weighted ridge fit y ~ c + X b over a neighbourhood, b shrunk towards 0
+    """Slopes of the similarity-weighted ridge fit y ~ c + X b over neighbourhoods, b shrunk towards 0
     by `ridge` times the mean spread of the inputs (so a direction the neighbours barely vary in gets
-    a small correction, not a wild one)."""
-    if X.shape[1] == 0 or len(y) < 2:
-        return np.zeros(X.shape[1])
-    w = sim / sim.sum()
-    Xc, yc = X - w @ X, y - w @ y
-    A = (Xc * w[:, None]).T @ Xc
-    A += (ridge * float(np.mean(np.diag(A))) + 1e-12) * np.eye(X.shape[1])
-    return np.linalg.solve(A, (Xc * w[:, None]).T @ yc)
+    a small correction, not a wild one). X (A, M, F), y and sim (A, M) for A neighbourhoods of M
+    cases (sim 0: no case there); (A, F)."""
+    A_, M, F = X.shape
+    if F == 0 or M < 2:
+        return np.zeros((A_, F))
+    w = sim / np.maximum(sim.sum(axis=1, keepdims=True), 1e-300)
+    Xc = X - np.einsum("am,amf->af", w, X)[:, None, :]
+    yc = y - np.einsum("am,am->a", w, y)[:, None]
+    G = np.einsum("am,amf,amg->afg", w, Xc, Xc)
+    G += (ridge * np.einsum("aff->a", G)[:, None, None] / F + 1e-12) * np.eye(F)
+    return np.linalg.solve(G, np.einsum("am,amf,am->af", w, Xc, yc)[..., None])[..., 0]
 
 
 @dataclass(frozen=True)
@@ -185,17 +188,22 @@ def adapt_one(spec, space, store, row: int, query: dict, adaptation: Adaptation,
     return sol
 
 
-def value_distance(space, feature, a, b) -> float:
-    """The solution metric between two values of one solution feature."""
+def point_sets(values: list, dim: int) -> PointSets:
+    """Point set values (lists of points) as the `PointSets` a metric takes."""
+    counts = np.array([len(v) for v in values])
+    padded = np.full((len(values), max(int(counts.max(initial=0)), 1), dim), np.nan)
+    for i, v in enumerate(values):
+        if len(v):
+            padded[i, :len(v)] = np.asarray(v, float).reshape(len(v), dim)
+    return PointSets.from_points(padded, counts)
+
+
+def value_distances(space, feature, a: list, b: list) -> np.ndarray:
+    """The solution metric between values a[i] and b[i] of one solution feature."""
     metric, params = dict(space.solution)[feature], space.solution_params[feature.name]
     if feature.type == "pointset":
-        def one(points):
-            pts = np.asarray(points, float).reshape(len(points), -1)
-            padded = np.full((1, max(len(pts), 1), len(feature.coords)), np.nan)
-            padded[0, :len(pts)] = pts
-            return PointSets.from_points(padded, np.array([len(pts)]))
-        return float(metric(one(a), one(b), **params)[0])
-    return float(metric(np.array([float(a)]), np.array([float(b)]), **params)[0])
+        return metric(point_sets(a, len(feature.coords)), point_sets(b, len(feature.coords)), **params)
+    return metric(np.asarray(a, float), np.asarray(b, float), **params)
 
 
 def check_adaptation(spec, space, store, weights, anchors, near, near_scores, min_gain: float = 1.0) -> Adaptation:
@@ -204,45 +212,51 @@ def check_adaptation(spec, space, store, weights, anchors, near, near_scores, mi
     problem, and copying and adapting are compared by the feature's metric with the anchor's own
     solution. An adaptation is used where its mean gain exceeds `min_gain` standard errors."""
     follow_fs, linear_fs = adaptable(spec)
-    if not (follow_fs or linear_fs) or len(anchors) < 4:
+    keep = [i for i, nb in enumerate(near) if len(nb)]
+    if not (follow_fs or linear_fs) or len(keep) < 4:
         return Adaptation()
-    everything = Adaptation(frozenset(f.name for f in follow_fs), frozenset(f.name for f in linear_fs))
-    X = numeric_design(spec, space, weights, store.problem, np.arange(len(store)))
-    gains: dict = {f.name: [] for f in follow_fs + linear_fs}
-    copies: dict = {f.name: [] for f in follow_fs + linear_fs}
-    for a, nb, sc in zip(anchors, near, near_scores):
-        nb = np.asarray(nb)
-        if len(nb) == 0:
-            continue
-        query, own = store.problem_value(int(a)), store.solution_value(int(a))
-        slopes = local_slopes(spec, store, linear_fs, X, nb, sc, weights)
-        j = int(nb[0])
-        adapted = adapt_one(spec, space, store, j, query, everything, slopes, X[j], X[int(a)])
-        copied = store.solution_value(j)
-        for f in follow_fs + linear_fs:
-            c = value_distance(space, f, own[f.name], copied[f.name])
-            copies[f.name].append(c)
-            gains[f.name].append(c - value_distance(space, f, own[f.name], adapted[f.name]))
-    checks, use = {}, set()
-    for name, g in gains.items():
-        g = np.asarray(g)
-        if len(g) < 2:
-            continue
-        se = g.std(ddof=1) / math.sqrt(len(g))
-        checks[name] = (float(np.mean(copies[name])), float(np.mean(copies[name]) - g.mean()), len(g))
-        if g.mean() > min_gain * se and g.mean() > 0:
-            use.add(name)
-    return Adaptation(frozenset(n for n in everything.follow if n in use),
-                      frozenset(n for n in everything.linear if n in use), checks)
+    a = np.asarray(anchors)[keep]
+    j = np.array([near[i][0] for i in keep])
+    adapted, copied, own = {}, {}, {}
+    for f in follow_fs:
+        scale = float(dict(next(p for p in spec.problem if p.name == f.follows).params).get("scale", np.inf))
+        sol, prob = store.solution[f.name], store.problem[f.follows]
+        own[f] = [sol.value(int(r)) for r in a]
+        copied[f] = [sol.value(int(r)) for r in j]
+        adapted[f] = [followed(c, prob.value(int(rj)), prob.value(int(ra)), scale)
+                      for c, rj, ra in zip(copied[f], j, a)]
+    if linear_fs:
+        X = numeric_design(spec, space, weights, store.problem, np.arange(len(store)))
+        M = max(len(near[i]) for i in keep)
+        rows = np.zeros((len(keep), M), np.int64)
+        sim = np.zeros((len(keep), M))
+        for n, i in enumerate(keep):
+            rows[n, :len(near[i])] = near[i]
+            sim[n, :len(near[i])] = similarity_weights(near_scores[i], weights)
+        for f in linear_fs:
+            values = np.asarray(store.solution[f.name].data(np.arange(len(store))), float)
+            slopes = linear_slopes(X[rows], solution_delta(f, values[rows], values[rows[:, :1]]) * (sim > 0), sim)
+            own[f], copied[f] = values[a], values[j]
+            adapted[f] = values[j] + np.einsum("af,af->a", slopes, X[a] - X[j])
+    checks, follow, linear = {}, set(), set()
+    for f in follow_fs + linear_fs:
+        copy_err = value_distances(space, f, own[f], copied[f])
+        gain = copy_err - value_distances(space, f, own[f], adapted[f])
+        se = gain.std(ddof=1) / math.sqrt(len(gain))
+        checks[f.name] = (float(copy_err.mean()), float(copy_err.mean() - gain.mean()), len(gain))
+        if gain.mean() > 0 and gain.mean() > min_gain * se:
+            (follow if f in follow_fs else linear).add(f.name)
+    return Adaptation(frozenset(follow), frozenset(linear), checks)
 
 
 def local_slopes(spec, store, linear_fs, X, rows, distances, weights) -> dict:
     """Per numeric solution feature, the local linear fit's slopes over the neighbourhood `rows`."""
     if not linear_fs or X.shape[1] == 0 or len(rows) < 2:
         return {}
-    sim = similarity_weights(distances, weights)
+    sim = similarity_weights(distances, weights)[None, :]
+    rows = np.asarray(rows)
     out = {}
     for f in linear_fs:
-        values = store.solution[f.name].data(np.asarray(rows))
-        out[f.name] = linear_slopes(X[rows], solution_delta(f, values, values[0]), sim)
+        values = np.asarray(store.solution[f.name].data(rows), float)
+        out[f.name] = linear_slopes(X[rows][None], solution_delta(f, values, values[0])[None], sim)[0]
     return out

@@ -188,3 +188,13 @@ def test_a_solution_point_follows_the_problem_point_it_was_aimed_at():
             aim = r.solution(problem, r.query(problem, 1))["aim"][0]
             errors[name].append(np.linalg.norm(np.subtract(aim, truth)))
     assert np.mean(errors["adaptive"]) < 0.1 < 0.5 < np.mean(errors["knn"])
+
+
+def test_following_with_no_point_to_follow_leaves_the_solution_as_it_is():
+    from learner.reuse import followed
+
+    assert followed([(1.0, 2.0)], [], [(0.0, 0.0)], 3.0) == [(1.0, 2.0)]
+    assert followed([(1.0, 2.0)], [(1.0, 1.0)], [], 3.0) == [(1.0, 2.0)]
+    assert followed([], [(1.0, 1.0)], [(0.0, 0.0)], 3.0) == []
+    assert followed([(1.0, 2.0)], [(1.0, 1.0)], [(9.0, 9.0)], 3.0) == [(1.0, 2.0)]  # nothing corresponds
+    assert followed([(1.0, 2.0)], [(1.0, 1.0)], [(1.5, 0.5)], 3.0) == [(1.5, 1.5)]
