@@ -182,9 +182,9 @@ class Retriever(abc.ABC):
         when the weights' lambda is (otherwise the previous choice stands)."""
         if previous is not None and not fit.cv_errors and fit.n_cv and previous.fit.n_cv == fit.n_cv:
             return previous.adaptation
-        if self._fit_pairs is None or len(store) < MIN_CASES:
+        if len(store) < MIN_CASES:
             return Adaptation()
-        anchors, cands, D, _ = self._fit_pairs
+        anchors, cands, D, _ = self._fit_pairs or self.pairs(space, store, len(store))
         s = scores(D, fit.weights).astype(np.float64)
         equal = self.learner.equal
         s[(anchors[:, None] == cands[None, :]) | (scores(D, equal) <= self.learner.twin_distance * equal.sum())] = np.inf
