@@ -95,11 +95,11 @@ def _retrieval(spec, sizes=(1_000, 10_000, 100_000)) -> list[Measurement]:
 
 def _weight_learning(spec, sizes=(300, 3_000)) -> list[Measurement]:
     out = []
-    targets = {300: "<= 100 ms", 3_000: "<= 1 s"}
+    targets = {300: "<= 60 ms", 3_000: "<= 400 ms"}
     for n in sizes:
         store = synthetic_store(spec, n, seed=n)
         out += _timed(f"weight learning (F1, 5-fold CV), {n} cases", lambda: AdaptiveRetriever(spec, seed=0).fit(store),
-                      3, 1e3, "ms", targets[n], "cold fit: cross-validated shrinkage")
+                      3, 1e3, "ms", targets[n], "cold fit: cross-validated shrinkage, adaptation check")
         warm = AdaptiveRetriever(spec, seed=0).fit(store)
         out += _timed(f"weight refit (warm start, lambda kept), {n} cases", lambda: warm.fit(store), 3, 1e3, "ms",
                       warmup=0)
