@@ -208,8 +208,8 @@ def test_on_the_network_the_token_url_opens_the_page_and_the_bare_url_does_not(b
         context, page = open_page(browser, ws, url=ws.token_url)   # the page connects with the cookie
         assert ws.access.token not in page.url, "the token leaves the address bar"
         assert ws.access.token not in page.content()
-        page.get_by_role("button", name="Darwin, your turn").click()
-        wait(lambda: ws.session.phase != "teacher" or ws.session.history.conversation, what="the click")
+        page.get_by_role("button", name="Darwin, your turn").wait_for(timeout=30_000)   # the panel is there
+        assert len(ws.server.get_clients()) == 1
         shot(page, "token-url.png")
         context.close()
     finally:
