@@ -109,7 +109,7 @@ def test_serve_on_the_network_prints_the_token_url_and_its_qr_code(tmp_path):
         with ViserTestClient(port, token=token) as client:
             client.gui_uuid("Darwin, your turn")
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 0
+        assert proc.wait(timeout=90) == 0   # the shutdown, on a machine loaded by other work
     finally:
         if proc.poll() is None:
             proc.kill()
