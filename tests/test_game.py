@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 
-from web_tablet import ballistics, catalog
+from web_tablet import ballistics
 from web_tablet.catalog import DT
 from web_tablet.game import Game, LaunchError, ShotOutcome
 from web_tablet.level import load_level, parse_level
@@ -259,8 +259,8 @@ def test_pig_pushed_out_of_the_world_counts_as_killed():
     pig = g.things("pig")[0].body.position
     out = g.launch(*ballistics.solutions_through(g, (pig.x, pig.y))[0])
     # the big pig survives the hit (80 HP), which scores damage points, then leaves past x = 8.75
-    damage_points = out.score_gained - catalog.PIG_POINTS - catalog.UNUSED_BIRD_POINTS
-    assert out.pigs_killed == 1 and out.won and damage_points > catalog.MIN_DAMAGE_POINTS
+    damage_points = out.score_gained - 5000 - 10000      # the pig, the unused second bird (the rules above)
+    assert out.pigs_killed == 1 and out.won and damage_points > 10 and damage_points % 10 == 0
 
 
 def test_same_outcome_in_separate_processes_whatever_the_hash_seed():
@@ -295,3 +295,14 @@ def test_real_levels_at_rest_after_loading_stay_put(sciencebirds_levels):
         assert len(moved) <= max(1, len(start) // 20), (path, moved)
         assert g.score == 0, path
     assert at_rest >= 18                   # all but the unstable ones
+
+
+def test_real_levels_start_asleep_and_keep_their_pigs_without_a_shot(sciencebirds_levels):
+    """Loading settles a level until every body sleeps: a structure left creeping (slow, not asleep)
+    crushed its own pigs once immortality ended, and kept the solver busy through every shot."""
+    for path in sciencebirds_levels:
+        g = Game(load_level(path))
+        assert all(t.body.is_sleeping for t in g.things()), path
+        pigs = g.pigs_left
+        g.step(10.0)
+        assert (g.pigs_left, g.score) == (pigs, 0), path
