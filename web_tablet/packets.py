@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from lxml import etree
 
 from web_tablet.game import PHASES, Game, ShotOutcome
+from web_tablet.structures import structures
 
 MAX_PACKET_BYTES = 2_000_000
 SOURCES = ("teacher", "robot")
@@ -39,7 +40,8 @@ def _text(el: etree._Element) -> str:
 # --- state ---------------------------------------------------------------------------------------
 
 def state_packet(game: Game, seq: int, level_index: int = 0) -> str:
-    """The whole visible game: level, attempt, score, birds, pigs, blocks, TNT with id, pose, health."""
+    """The whole visible game: level, attempt, score, birds, pigs, blocks, TNT with id, pose, health, and
+    the structures they form (`web_tablet.structures`)."""
     root = etree.Element("state", seq=str(seq), time=_f(game.time), level=game.level.name,
                          levelIndex=str(level_index), attempt=str(game.attempt), score=str(game.score),
                          birdsLeft=str(game.birds_left), pigsLeft=str(game.pigs_left), phase=game.phase)
@@ -60,6 +62,13 @@ def state_packet(game: Game, seq: int, level_index: int = 0) -> str:
                              y=_f(pos.y), angle=angle, health=health)
         elif t.kind == "tnt":
             etree.SubElement(groups["tnts"], "tnt", id=t.id, x=_f(pos.x), y=_f(pos.y), angle=angle, health=health)
+    found = structures(game)
+    listed = etree.SubElement(root, "structures", count=str(len(found)))
+    for st in found:
+        cx, cy = st.centre
+        etree.SubElement(listed, "structure", id=st.id, x=_f(round(cx, 4)), y=_f(round(cy, 4)),
+                         width=_f(round(st.right - st.left, 4)), height=_f(round(st.top - st.bottom, 4)),
+                         blocks=str(st.blocks), pigs=str(st.pigs), tnts=str(st.tnts))
     return _text(root)
 
 
@@ -79,14 +88,16 @@ class StatePacket:
     pigs: list[dict] = field(default_factory=list)
     blocks: list[dict] = field(default_factory=list)
     tnts: list[dict] = field(default_factory=list)
+    structures: list[dict] | None = None  # None: a packet from before structures were sent
 
 
 # --- touch ---------------------------------------------------------------------------------------
 
 def touch_packet(seq: int, time: float, source: str, level: str, attempt: int, start, end,
-                 launch: tuple[float, float] | None, reason: str | None = None) -> str:
+                 launch: tuple[float, float] | None, reason: str | None = None,
+                 aim: tuple[float, float] | None = None) -> str:
     """A finished drag: `start`/`end` are (x px, y px, t s); `launch` (angle, power) if accepted, else
-    None with the `reason`."""
+    None with the `reason`; `aim`, for an accepted launch, where its flight first meets the world."""
     if source not in SOURCES:
         raise PacketError(f"touch@source {source!r} is not one of {', '.join(SOURCES)}")
     if (launch is None) == (reason is None):
@@ -97,7 +108,9 @@ def touch_packet(seq: int, time: float, source: str, level: str, attempt: int, s
     for tag, (x, y, t) in (("start", start), ("end", end)):
         etree.SubElement(root, tag, x=_f(x), y=_f(y), t=_f(t))
     if launch is not None:
-        etree.SubElement(root, "launch", accepted="true", angle=_f(launch[0]), power=_f(launch[1]))
+        el = etree.SubElement(root, "launch", accepted="true", angle=_f(launch[0]), power=_f(launch[1]))
+        if aim is not None:
+            etree.SubElement(el, "aim", x=_f(aim[0]), y=_f(aim[1]))
     else:
         etree.SubElement(root, "launch", accepted="false", reason=reason)
     return _text(root)
@@ -116,6 +129,7 @@ class TouchPacket:
     angle: float | None = None
     power: float | None = None
     reason: str | None = None
+    aim: tuple[float, float] | None = None  # where the launch's flight first meets the world
 
 
 # --- shot result ---------------------------------------------------------------------------------
@@ -247,6 +261,15 @@ def parse_state_packet(text) -> StatePacket:
                        "angle": _float(el, "angle"), "health": _float(el, "health", 0, 1)})
     if p.pigs_left != len(p.pigs):
         raise PacketError(f"state@pigsLeft={p.pigs_left} but the packet lists {len(p.pigs)} pig elements")
+    listed = root.find("structures")
+    if listed is not None:
+        p.structures = [{"id": _attr(el, "id"), "x": _float(el, "x"), "y": _float(el, "y"),
+                         "width": _float(el, "width", 0.0), "height": _float(el, "height", 0.0),
+                         **{k: _int(el, k) for k in ("blocks", "pigs", "tnts")}}
+                        for el in listed.findall("structure")]
+        if _int(listed, "count") != len(p.structures):
+            raise PacketError(f"state/structures@count={listed.get('count')} but the packet lists "
+                              f"{len(p.structures)} structure elements")
     return p
 
 
@@ -265,6 +288,9 @@ def parse_touch_packet(text) -> TouchPacket:
         if p.angle == -90.0:
             raise PacketError("touch/launch@angle=-90.0 is outside (-90, 90]")
         p.power = _float(launch, "power", 0.0, 1.0)
+        aim = launch.find("aim")
+        if aim is not None:
+            p.aim = (_float(aim, "x"), _float(aim, "y"))
     else:
         p.reason = _choice(launch, "reason", REASONS)
     return p
