@@ -25,6 +25,7 @@ from learner.library import CaseLibrary
 from learner.retrieval import AdaptiveRetriever, KNNRetriever
 from learner.spec import load_spec
 from web_tablet import packets
+from web_tablet.ballistics import first_contact
 from web_tablet.game import Game
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
@@ -41,7 +42,8 @@ def synthetic_case(rng: np.random.Generator) -> tuple[dict, dict]:
                "birdsLeft": int(rng.integers(0, 5)), "pigsLeft": n_pigs, "pigs": pigs}
     target = pigs[0] if pigs else (5.0, -3.0)
     solution = {"angle": float(np.clip(10 + 4 * target[0] + 6 * target[1] + rng.normal(0, 2), -80, 85)),
-                "power": float(np.clip(0.5 + 0.04 * target[0] + rng.normal(0, 0.03), 0.05, 1.0))}
+                "power": float(np.clip(0.5 + 0.04 * target[0] + rng.normal(0, 0.03), 0.05, 1.0)),
+                "aim": [(target[0] - 0.3, target[1] + 0.1)]}
     return problem, solution
 
 
@@ -77,7 +79,7 @@ def _timed(name: str, fn, repeats: int, scale: float, unit: str, target: str = "
 
 def _retrieval(spec, sizes=(1_000, 10_000, 100_000)) -> list[Measurement]:
     out = []
-    targets = {10_000: "<= 2 ms", 100_000: "<= 20 ms"}
+    targets = {(1, 10_000): "<= 2 ms", (1, 100_000): "<= 20 ms", (4, 10_000): "<= 1 ms", (4, 100_000): "<= 8 ms"}
     rng = np.random.default_rng(99)
     queries = [synthetic_case(rng)[0] for _ in range(20)]
     for n in sizes:
@@ -85,19 +87,19 @@ def _retrieval(spec, sizes=(1_000, 10_000, 100_000)) -> list[Measurement]:
         knn = KNNRetriever(spec, k=1).fit(store)
         it = iter(queries * 100)
         out += _timed(f"retrieval k=1, default spec, {n} cases", lambda: knn.query(next(it)), 15, 1e3, "ms",
-                      targets.get(n, ""), "median of 15 queries", warmup=2)
+                      targets.get((1, n), ""), "median of 15 queries", warmup=2)
         out += _timed(f"retrieval k=4, default spec, {n} cases", lambda: knn.query(next(it), 4), 15, 1e3, "ms",
-                      warmup=2)
+                      targets.get((4, n), ""), "median of 15 queries", warmup=2)
     return out
 
 
 def _weight_learning(spec, sizes=(300, 3_000)) -> list[Measurement]:
     out = []
-    targets = {300: "<= 100 ms", 3_000: "<= 1 s"}
+    targets = {300: "<= 60 ms", 3_000: "<= 400 ms"}
     for n in sizes:
         store = synthetic_store(spec, n, seed=n)
         out += _timed(f"weight learning (F1, 5-fold CV), {n} cases", lambda: AdaptiveRetriever(spec, seed=0).fit(store),
-                      3, 1e3, "ms", targets[n], "cold fit: cross-validated shrinkage")
+                      3, 1e3, "ms", targets[n], "cold fit: cross-validated shrinkage, adaptation check")
         warm = AdaptiveRetriever(spec, seed=0).fit(store)
         out += _timed(f"weight refit (warm start, lambda kept), {n} cases", lambda: warm.fit(store), 3, 1e3, "ms",
                       warmup=0)
@@ -108,7 +110,7 @@ def _real_packets():
     game = Game(load_level(bundled_level_paths()[-1]), seed=0)
     state = packets.state_packet(game, 1, 0)
     touch = packets.touch_packet(2, 0.0, "teacher", game.level.name, 0, (212.0, 540.0, 0.0),
-                                 (150.0, 585.0, 0.6), (35.0, 0.8))
+                                 (150.0, 585.0, 0.6), (35.0, 0.8), aim=first_contact(game, 35.0, 0.8))
     return state, touch
 
 
