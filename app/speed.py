@@ -1,7 +1,8 @@
 """The app's section of `teachpad bench speed`: server CPU per frame at 30 Hz with one connected
 browser-like client, teacher release to case committed, start of Darwin's turn to his first motion
-frame, and a demonstration committed while a spec is applied (the re-encode inside the library's lock,
-as before, beside the budgeted one of `Session.apply_spec`). Printed, never asserted."""
+frame, and demonstrations committed while a spec is applied as `Session.apply_spec` does (evaluated
+under its budget in a child process, staged in chunks, switched in one short transaction). Printed,
+never asserted."""
 from __future__ import annotations
 
 import os
@@ -95,8 +96,9 @@ def _commits_during_apply(learner, apply) -> tuple[list[float], float]:
 
 
 def apply_section(tmp: Path) -> list[Measurement]:
-    """A demonstration committed during Apply: before (the re-encode inside the library's lock) and
-    after (the spec evaluated under its budget in a child process, the lock held for the write)."""
+    """Demonstrations committed one after another while a spec is applied to a library of
+    `APPLY_CASES` cases as the workstation applies it (evaluated under its budget in a child process,
+    then `Learner.apply_spec`): each commit's wall time, and how long the switch held the library."""
     from app.server import default_spec_path
     from learner.budget import Sample, encode_within_budget
     from learner.core import Learner
@@ -116,32 +118,33 @@ def apply_section(tmp: Path) -> list[Measurement]:
         rows.append((tablet.state_packet(), tablet.touch(start, end, 0.0, 0.5, "teacher")[0].packet, None,
                      {"source": "teacher"}))
         tablet.load(level, 0)
-    out = []
-    for name, budgeted in (("in-lock re-encode (before)", False), ("budgeted Apply (after)", True)):
-        library = CaseLibrary(tmp / f"apply-{budgeted}.sqlite", "slingshot")
-        learner = Learner(text, library, auto_fit=False)
-        library.add_cases(rows)
-        spec = parse_spec(other, "spec")
+    library = CaseLibrary(tmp / "apply.sqlite", "slingshot")
+    learner = Learner(text, library, auto_fit=False)
+    library.add_cases(rows)
+    spec = parse_spec(other, "spec")
 
-        def apply():
-            if not budgeted:
-                return learner.apply_spec(spec, other)
-            cases = library.packets()
-            ev = encode_within_budget(other, "spec", [Sample(f"case {c}", p, s) for c, p, s in cases], spec)
-            learner.apply_spec(spec, other, {c: e for (c, _, _), e in zip(cases, ev.encoded)})
+    def apply():
+        cases = library.packets()
+        ev = encode_within_budget(other, "spec", [Sample(f"case {c}", p, s) for c, p, s in cases], spec)
+        learner.apply_spec(spec, other, {c: e for (c, _, _), e in zip(cases, ev.encoded)})
 
-        commits, took = _commits_during_apply(learner, apply)
-        locked, locked_cpu = library.reencode_locked
-        library.close()
-        commits.sort()
-        note = (f"{1e3 * locked_cpu:.1f} ms of it CPU; {len(commits)} commits during an Apply of {took * 1e3:.0f} ms "
-                f"on {APPLY_CASES} cases: median "
-                f"{1e3 * commits[len(commits) // 2]:.1f}, p90 {1e3 * commits[int(0.9 * (len(commits) - 1))]:.1f}, "
-                f"slowest {1e3 * commits[-1]:.0f} ms; load {os.getloadavg()[0]:.1f}"
-                if commits else f"no commit fitted in an Apply of {took * 1e3:.0f} ms")
-        out.append(Measurement(SECTION, f"library lock held by Apply (what a commit may wait), {name}",
-                               1e3 * locked, "ms", target="<= 50 ms", note=note))
-    return out
+    commits, took = _commits_during_apply(learner, apply)
+    locked, locked_cpu = library.reencode_locked
+    library.close()
+    load = f"load {os.getloadavg()[0]:.1f}"
+    if not commits:
+        return [Measurement(SECTION, "commit during Apply", float("nan"), "ms",
+                            note=f"no commit fitted in an Apply of {took * 1e3:.0f} ms; {load}")]
+    commits.sort()
+    during = f"{len(commits)} commits during an Apply of {took * 1e3:.0f} ms on {APPLY_CASES} cases"
+    return [
+        Measurement(SECTION, "commit during Apply, median", 1e3 * commits[len(commits) // 2], "ms",
+                    note=f"{during}; {load}"),
+        Measurement(SECTION, "commit during Apply, p95", 1e3 * commits[int(0.95 * (len(commits) - 1))], "ms",
+                    target="<= 50 ms", note=f"slowest {1e3 * commits[-1]:.0f} ms; {load}"),
+        Measurement(SECTION, "library lock held by Apply's switch", 1e3 * locked, "ms",
+                    note=f"{1e3 * locked_cpu:.1f} ms of it CPU"),
+    ]
 
 
 def section() -> list[Measurement]:

@@ -7,8 +7,15 @@ force (JSON), the outcome (score, killed, success; NULL until revised), the prov
 session, time) and its kind: a `demonstration` (the teacher's) or a `trial` (the robot's own attempt,
 with the demonstration it reused). The `spec` table is the history of specs applied; the newest is the
 one in force. The journal is WAL with `synchronous=FULL` and every case is one transaction, so a
-process killed at any moment leaves every committed case readable. Changing the spec re-encodes every
-case from its raw packets in one transaction: all of it, or (when one case fails) none of it.
+process killed at any moment leaves every committed case readable.
+
+Changing the spec re-encodes every case from its raw packets without holding up teaching: the cases are
+encoded outside the library's lock, their new columns written to the `staged` table in short
+transactions (a case committed meanwhile waits for one chunk at most), and the switch is one short
+transaction that encodes the cases added since, appends the spec to the history and copies the staged
+columns into the cases. Until that transaction commits, the old spec and every case's encoding under it
+are untouched: a spec that cannot encode a case, a failed write or a killed process leaves the library
+as it was (staged rows left by a killed process are dropped when the library is opened).
 """
 from __future__ import annotations
 
@@ -28,7 +35,8 @@ from learner.spec import Spec, parse_spec
 
 KINDS = ("demonstration", "trial")
 SCHEMA_VERSION = 1
-CATCH_UP_ROUNDS = 3   # a re-encode with given encodings encodes the cases added meanwhile before locking
+CATCH_UP_ROUNDS = 3   # a re-encode encodes the cases added meanwhile this often before it locks
+STAGE_CHUNK = 100     # staged encodings per transaction (a case committed meanwhile waits for one chunk)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS task (id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL, created REAL NOT NULL);
@@ -44,6 +52,9 @@ CREATE TABLE IF NOT EXISTS cases (
     source TEXT NOT NULL, level TEXT NOT NULL, session TEXT NOT NULL, created REAL NOT NULL,
     revised REAL, reused INTEGER REFERENCES cases(id));
 CREATE INDEX IF NOT EXISTS cases_by_task ON cases (task_id, kind, id);
+CREATE TABLE IF NOT EXISTS staged (
+    task_id INTEGER NOT NULL REFERENCES task(id), case_id INTEGER NOT NULL,
+    problem TEXT NOT NULL, solution TEXT NOT NULL, PRIMARY KEY (task_id, case_id));
 """
 
 
@@ -112,6 +123,8 @@ class CaseLibrary:
         except sqlite3.Error as e:
             raise LibraryError(f"{self.path}: cannot open the case library ({e})") from None
         self._lock = threading.RLock()
+        self._reencoding = threading.Lock()   # one re-encode at a time (the staged rows are the task's)
+        self._clears = 0                      # how often the task was cleared (a re-encode checks it)
         self.reencode_locked: tuple[float, float] | None = None   # (wall, CPU) s the last re-encode held the lock
         try:
             self._open(task)
@@ -150,21 +163,37 @@ class CaseLibrary:
                     self._db.execute(statement)
             self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
             self._db.execute("INSERT OR IGNORE INTO task (name, created) VALUES (?, ?)", (task, time.time()))
+            self._db.execute("DELETE FROM staged WHERE task_id=(SELECT id FROM task WHERE name=?)", (task,))
 
-    def _transaction(self):
+    def _transaction(self, durable: bool = True):
+        """A write transaction under the lock. `durable=False` (staged rows only, which a crash may lose):
+        its commit does not wait for the disk; WAL keeps it in order before every later durable commit."""
         library = self
 
         class _Tx:
             def __enter__(self):
                 library._lock.acquire()
-                library._db.execute("BEGIN IMMEDIATE")
+                try:
+                    if not durable:
+                        library._db.execute("PRAGMA synchronous=NORMAL")
+                    library._db.execute("BEGIN IMMEDIATE")
+                except BaseException:
+                    self._restore()
+                    raise
 
             def __exit__(self, exc_type, exc, tb):
                 try:
                     library._db.execute("ROLLBACK" if exc_type else "COMMIT")
                 finally:
-                    library._lock.release()
+                    self._restore()
                 return False
+
+            def _restore(self):
+                try:
+                    if not durable:
+                        library._db.execute("PRAGMA synchronous=FULL")
+                finally:
+                    library._lock.release()
 
         return _Tx()
 
@@ -302,50 +331,78 @@ class CaseLibrary:
         with self._lock:
             with self._transaction():
                 self._db.execute("DELETE FROM cases WHERE task_id=?", (self._task_id,))
+            self._clears += 1
             if self.spec is not None:
                 self._stores = {k: CaseStore(self.spec.problem, self.spec.solution) for k in KINDS}
 
     # ------------------------------------------------------------ specs
 
-    def reencode(self, spec: Spec, text: str | None = None, encoded: dict | None = None) -> None:
+    def reencode(self, spec: Spec, text: str | None = None, encoded: dict | None = None,
+                 progress=None) -> None:
         """Make `spec` the one in force: re-encode every case from its raw packets and append the spec
-        (`text`, its XML as written, or else `spec.to_xml()`) to the history, in one transaction. If a
-        case cannot be encoded, raise `ExtractionError` naming it and change nothing. `encoded`: case id
-        -> (problem, solution) already encoded with `spec` elsewhere (learner.budget); then the stores
-        are built before the lock that keeps cases from being added meanwhile, which is held only to
-        encode the cases added since and to write: a demonstration committed during a long re-encode
-        waits for the write, not for the encoding."""
-        given = {cid: (pe, se, _encode_json(pe), _encode_json(se)) for cid, (pe, se) in (encoded or {}).items()}
+        (`text`, its XML as written, or else `spec.to_xml()`) to the history (see the module doc: the
+        lock is held for one staged chunk at a time and for the final switch). If a case cannot be
+        encoded, raise `ExtractionError` naming it and change nothing. `encoded`: case id -> (problem,
+        solution) already encoded with `spec` elsewhere (learner.budget). `progress(staged, total)` is
+        called, outside the lock, after each chunk written."""
+        with self._reencoding:
+            try:
+                self._reencode(spec, text or spec.to_xml(), encoded or {}, progress)
+            except BaseException:
+                self._drop_staged()
+                raise
+
+    def _reencode(self, spec: Spec, xml: str, encoded: dict, progress) -> None:
         encoder = Encoder(spec)
-        snapshot, stores = [], None
-        for _ in range(CATCH_UP_ROUNDS if given else 0):   # the cases added meanwhile, outside the lock too
-            snapshot = self._case_rows()
-            missing = [cid for cid, *_ in snapshot if cid not in given]
-            if not missing:
-                stores = _stores(spec, snapshot, given)
+        given = {cid: (pe, se, _encode_json(pe), _encode_json(se)) for cid, (pe, se) in encoded.items()}
+        clears = self._clears
+        self._drop_staged()
+        snapshot, staged = [], set()
+        for round_ in range(CATCH_UP_ROUNDS):   # the cases there now, then those added meanwhile
+            rows = self._case_rows()
+            new = [cid for cid, *_ in rows if cid not in staged]
+            if round_ and not new:
                 break
-            with self._lock:
-                packets = list(_packets_of(self._db, missing))
-            for cid, p, s in packets:
+            snapshot = rows
+            unknown = [cid for cid in new if cid not in given]
+            for cid, p, s in self._read(lambda db: list(_packets_of(db, unknown))):
                 given[cid] = _encoded(encoder, cid, p, s)
-        with self._lock:  # no case is added, revised or read half-way through
+            for i in range(0, len(new), STAGE_CHUNK):
+                with self._transaction(durable=False):
+                    self._stage(new[i:i + STAGE_CHUNK], given)
+                staged.update(new[i:i + STAGE_CHUNK])
+                if progress:
+                    progress(len(staged), len(rows))
+        stores = _stores(spec, snapshot, given)
+        with self._lock:  # the switch: no case is added, revised or read half-way through
             locked = time.perf_counter(), time.thread_time()
             rows = self._case_rows()
-            missing = [cid for cid, *_ in rows if cid not in given]
-            for cid, p, s in _packets_of(self._db, missing):
+            if self._clears != clears:   # cleared meanwhile: a new case may have an old case's id
+                snapshot, staged, given, stores = [], set(), {}, _stores(spec, [], {})
+            new = [cid for cid, *_ in rows if cid not in staged]
+            for cid, p, s in _packets_of(self._db, new):
                 given[cid] = _encoded(encoder, cid, p, s)
-            xml = text or spec.to_xml()
             with self._transaction():
+                if not staged:
+                    self._db.execute("DELETE FROM staged WHERE task_id=?", (self._task_id,))
+                self._stage(new, given)
                 spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
                                            (self._task_id, xml, time.time(), len(rows))).lastrowid
-                self._db.executemany("UPDATE cases SET problem=?, solution=?, spec_id=? WHERE id=?",
-                                     [(given[cid][2], given[cid][3], spec_id, cid) for cid, *_ in rows])
-            if stores is None or rows[:len(snapshot)] != snapshot:   # none built, or a case changed meanwhile
-                stores = _stores(spec, rows, given)
-            else:                                                  # only cases added since the snapshot
-                _fill(stores, rows[len(snapshot):], given)
-            self._use_spec(spec, spec_id, stores, text=xml)
+                self._db.execute("UPDATE cases SET problem=s.problem, solution=s.solution, spec_id=? FROM staged s "
+                                 "WHERE s.task_id=? AND s.case_id=cases.id AND cases.task_id=?",
+                                 (spec_id, self._task_id, self._task_id))
+                self._db.execute("DELETE FROM staged WHERE task_id=?", (self._task_id,))
+            self._use_spec(spec, spec_id, _caught_up(spec, stores, snapshot, rows, given), text=xml)
             self.reencode_locked = (time.perf_counter() - locked[0], time.thread_time() - locked[1])
+
+    def _stage(self, ids: list[int], given: dict) -> None:
+        """Write the new columns of the cases `ids` to the staged table (inside a transaction)."""
+        self._db.executemany("INSERT INTO staged (task_id, case_id, problem, solution) VALUES (?,?,?,?)",
+                             [(self._task_id, cid, given[cid][2], given[cid][3]) for cid in ids])
+
+    def _drop_staged(self) -> None:
+        with self._transaction(durable=False):
+            self._db.execute("DELETE FROM staged WHERE task_id=?", (self._task_id,))
 
     def _case_rows(self) -> list[tuple]:
         """(id, kind, score, killed, success, reused) of every case, oldest first."""
@@ -357,13 +414,17 @@ class CaseLibrary:
         """(id, problem_xml, solution_xml) of every case of the task, oldest first, or of `limit` cases
         spread evenly over them (the newest included). Read through a connection of its own (WAL lets
         it read beside the writer), so adding a case never waits for it."""
+        return self._read(lambda db: self._select_packets(db, limit))
+
+    def _read(self, query):
+        """`query(db)` on a read-only connection of its own (WAL lets it read beside the writer)."""
         if str(self.path) == ":memory:":
             with self._lock:
-                return self._select_packets(self._db, limit)
+                return query(self._db)
         uri = f"file:{quote(str(self.path.resolve()))}?mode=ro"
         db = sqlite3.connect(uri, uri=True)
         try:
-            return self._select_packets(db, limit)
+            return query(db)
         finally:
             db.close()
 
@@ -420,6 +481,20 @@ def _fill(stores, rows, encoded) -> dict[str, CaseStore]:
         outcome = None if score is None else Outcome(score, killed or 0, bool(success))
         stores[kind].append(cid, encoded[cid][0], encoded[cid][1], outcome, reused)
     return stores
+
+
+def _caught_up(spec: Spec, stores, snapshot, rows, encoded) -> dict[str, CaseStore]:
+    """`stores`, filled from `snapshot` (`_case_rows`), brought up to `rows`: the outcomes revised since
+    and the cases added since; rebuilt from `rows` if a case of the snapshot is gone (the task cleared)."""
+    now = {r[0]: r for r in rows}
+    if any(r[0] not in now for r in snapshot):
+        return _stores(spec, rows, encoded)
+    for before in snapshot:
+        after = now[before[0]]
+        if after != before:
+            cid, kind, score, killed, success, _ = after
+            stores[kind].set_outcome(cid, None if score is None else Outcome(score, killed or 0, bool(success)))
+    return _fill(stores, rows[len(snapshot):], encoded)
 
 
 def _packets_of(db, ids: list[int]):
