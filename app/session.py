@@ -615,9 +615,9 @@ class Session:
     def apply_spec(self, text: str, on_done=None) -> list[str]:
         """Check `text` (its XML, schema and XPaths); if good, return [] and, on the slow lane, encode
         every stored case with it under the time budget per packet, then re-encode the library and
-        retrain. Teaching goes on meanwhile: a demonstration committed during it waits only for the
-        final write. A bad spec, or one too costly on any packet, changes nothing: its errors are
-        returned now, or given to `on_done` as a `SpecError` naming spec:LINE:COL."""
+        retrain. Teaching goes on meanwhile: a demonstration committed during it waits for one short
+        write at most (`CaseLibrary.reencode`). A bad spec, or one too costly on any packet, changes
+        nothing: its errors are returned now, or given to `on_done` as a `SpecError` naming spec:LINE:COL."""
         from learner.budget import encode_within_budget
         from learner.spec import SpecError, check_spec, parse_spec
 

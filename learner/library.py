@@ -9,16 +9,19 @@ with the demonstration it reused). The `spec` table is the history of specs appl
 one in force. The journal is WAL with `synchronous=FULL` and every case is one transaction, so a
 process killed at any moment leaves every committed case readable.
 
-Changing the spec re-encodes every case from its raw packets without holding up teaching: the cases are
-encoded outside the library's lock, their new columns written to the `staged` table in short
-transactions (a case committed meanwhile waits for one chunk at most), and the switch is one short
-transaction that encodes the cases added since, appends the spec to the history and copies the staged
-columns into the cases. Until that transaction commits, the old spec and every case's encoding under it
-are untouched: a spec that cannot encode a case, a failed write or a killed process leaves the library
-as it was (staged rows left by a killed process are dropped when the library is opened).
+Changing the spec re-encodes every case from its raw packets without holding up teaching (a case
+committed meanwhile waits for one short transaction at most): the cases are encoded outside the
+library's lock and their new columns written to the `staged` table in chunks; the switch is one short
+transaction that stages the cases added since, appends the spec to the history and marks the staged
+rows as the encodings in force (table `switched`); then they are copied into the cases in chunks
+(reads take a staged row over the case's own until then). Before the switch commits, the old spec and
+every case's encoding under it are untouched: a spec that cannot encode a case, a failed write or a
+killed process leaves the library as it was. Opening a library drops staged rows without the mark and
+finishes the copy of marked ones.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import sqlite3
@@ -55,6 +58,8 @@ CREATE INDEX IF NOT EXISTS cases_by_task ON cases (task_id, kind, id);
 CREATE TABLE IF NOT EXISTS staged (
     task_id INTEGER NOT NULL REFERENCES task(id), case_id INTEGER NOT NULL,
     problem TEXT NOT NULL, solution TEXT NOT NULL, PRIMARY KEY (task_id, case_id));
+CREATE TABLE IF NOT EXISTS switched (
+    task_id INTEGER PRIMARY KEY REFERENCES task(id), spec_id INTEGER NOT NULL REFERENCES spec(id));
 """
 
 
@@ -136,6 +141,7 @@ class CaseLibrary:
     def _open(self, task: str) -> None:
         self._open_schema(task)
         self._task_id = self._db.execute("SELECT id FROM task WHERE name=?", (task,)).fetchone()[0]
+        self._settle_staged()
         self.spec: Spec | None = None
         self.spec_text: str | None = None    # the active spec as it was applied (comments kept)
         self._spec_id: int | None = None
@@ -163,7 +169,6 @@ class CaseLibrary:
                     self._db.execute(statement)
             self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
             self._db.execute("INSERT OR IGNORE INTO task (name, created) VALUES (?, ?)", (task, time.time()))
-            self._db.execute("DELETE FROM staged WHERE task_id=(SELECT id FROM task WHERE name=?)", (task,))
 
     def _transaction(self, durable: bool = True):
         """A write transaction under the lock. `durable=False` (staged rows only, which a crash may lose):
@@ -197,11 +202,12 @@ class CaseLibrary:
 
         return _Tx()
 
-    def _use_spec(self, spec: Spec, spec_id: int, stores: dict | None = None, text: str | None = None) -> None:
+    def _use_spec(self, spec: Spec, spec_id: int, stores: dict | None = None, text: str | None = None,
+                  encoder: Encoder | None = None) -> None:
         """Switch to `spec` with its filled stores (built before the switch, so `store()` never hands
         out a half-built one)."""
         stores = stores or {k: CaseStore(spec.problem, spec.solution) for k in KINDS}
-        self.spec, self._spec_id, self._encoder, self._stores = spec, spec_id, Encoder(spec), stores
+        self.spec, self._spec_id, self._encoder, self._stores = spec, spec_id, encoder or Encoder(spec), stores
         self.spec_text = text or spec.to_xml()
 
     def _load(self) -> None:
@@ -209,7 +215,7 @@ class CaseLibrary:
             "SELECT id, kind, problem, solution, score, killed, success, reused FROM cases "
             "WHERE task_id=? ORDER BY id", (self._task_id,))
         for cid, kind, p, s, score, killed, success, reused in rows:
-            outcome = None if score is None else Outcome(score, killed or 0, bool(success))
+            outcome = _outcome(score, killed, success)
             try:
                 problem, solution = _decode_json(p), _decode_json(s)
             except ValueError as e:
@@ -331,6 +337,7 @@ class CaseLibrary:
         with self._lock:
             with self._transaction():
                 self._db.execute("DELETE FROM cases WHERE task_id=?", (self._task_id,))
+                self._db.execute("DELETE FROM staged WHERE task_id=?", (self._task_id,))   # ids may be reused
             self._clears += 1
             if self.spec is not None:
                 self._stores = {k: CaseStore(self.spec.problem, self.spec.solution) for k in KINDS}
@@ -341,22 +348,25 @@ class CaseLibrary:
                  progress=None) -> None:
         """Make `spec` the one in force: re-encode every case from its raw packets and append the spec
         (`text`, its XML as written, or else `spec.to_xml()`) to the history (see the module doc: the
-        lock is held for one staged chunk at a time and for the final switch). If a case cannot be
-        encoded, raise `ExtractionError` naming it and change nothing. `encoded`: case id -> (problem,
-        solution) already encoded with `spec` elsewhere (learner.budget). `progress(staged, total)` is
-        called, outside the lock, after each chunk written."""
+        lock is held for one chunk at a time and for the switch). If a case cannot be encoded, raise
+        `ExtractionError` naming it and change nothing. `encoded`: case id -> (problem, solution)
+        already encoded with `spec` elsewhere (learner.budget). `progress(staged, total)` is called,
+        outside the lock, after each chunk staged."""
         with self._reencoding:
+            self._settle_staged()
             try:
-                self._reencode(spec, text or spec.to_xml(), encoded or {}, progress)
+                self._switch(spec, text or spec.to_xml(), encoded or {}, progress)
             except BaseException:
-                self._drop_staged()
+                with contextlib.suppress(sqlite3.Error):   # if the file refuses even this, the next open does it
+                    self._drop_staged()
                 raise
+            with contextlib.suppress(sqlite3.Error):   # switched: a copy the file refuses, the next open finishes
+                self._copy_staged(STAGE_CHUNK)
 
-    def _reencode(self, spec: Spec, xml: str, encoded: dict, progress) -> None:
+    def _switch(self, spec: Spec, xml: str, encoded: dict, progress) -> None:
         encoder = Encoder(spec)
         given = {cid: (pe, se, _encode_json(pe), _encode_json(se)) for cid, (pe, se) in encoded.items()}
         clears = self._clears
-        self._drop_staged()
         snapshot, staged = [], set()
         for round_ in range(CATCH_UP_ROUNDS):   # the cases there now, then those added meanwhile
             rows = self._case_rows()
@@ -377,22 +387,17 @@ class CaseLibrary:
         with self._lock:  # the switch: no case is added, revised or read half-way through
             locked = time.perf_counter(), time.thread_time()
             rows = self._case_rows()
-            if self._clears != clears:   # cleared meanwhile: a new case may have an old case's id
+            if self._clears != clears:   # cleared meanwhile (its staged rows with it): a new case may reuse an id
                 snapshot, staged, given, stores = [], set(), {}, _stores(spec, [], {})
             new = [cid for cid, *_ in rows if cid not in staged]
             for cid, p, s in _packets_of(self._db, new):
                 given[cid] = _encoded(encoder, cid, p, s)
             with self._transaction():
-                if not staged:
-                    self._db.execute("DELETE FROM staged WHERE task_id=?", (self._task_id,))
                 self._stage(new, given)
                 spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
                                            (self._task_id, xml, time.time(), len(rows))).lastrowid
-                self._db.execute("UPDATE cases SET problem=s.problem, solution=s.solution, spec_id=? FROM staged s "
-                                 "WHERE s.task_id=? AND s.case_id=cases.id AND cases.task_id=?",
-                                 (spec_id, self._task_id, self._task_id))
-                self._db.execute("DELETE FROM staged WHERE task_id=?", (self._task_id,))
-            self._use_spec(spec, spec_id, _caught_up(spec, stores, snapshot, rows, given), text=xml)
+                self._db.execute("INSERT INTO switched (task_id, spec_id) VALUES (?,?)", (self._task_id, spec_id))
+            self._use_spec(spec, spec_id, _caught_up(spec, stores, snapshot, rows, given), xml, encoder)
             self.reencode_locked = (time.perf_counter() - locked[0], time.thread_time() - locked[1])
 
     def _stage(self, ids: list[int], given: dict) -> None:
@@ -400,9 +405,35 @@ class CaseLibrary:
         self._db.executemany("INSERT INTO staged (task_id, case_id, problem, solution) VALUES (?,?,?,?)",
                              [(self._task_id, cid, given[cid][2], given[cid][3]) for cid in ids])
 
+    def _copy_staged(self, chunk: int) -> None:
+        """Copy the staged columns of a switch into their cases, `chunk` cases per transaction (-1: all
+        in one), then drop the switch's mark. Each copy may be lost to a power cut with the rows it
+        deletes, so what is staged stays until it is in its case."""
+        while True:
+            with self._transaction(durable=False):
+                mark = self._db.execute("SELECT spec_id FROM switched WHERE task_id=?", (self._task_id,)).fetchone()
+                if mark is None:
+                    return
+                (upto,) = self._db.execute("SELECT max(case_id) FROM (SELECT case_id FROM staged WHERE task_id=? "
+                                           "ORDER BY case_id LIMIT ?)", (self._task_id, chunk)).fetchone()
+                if upto is None:
+                    self._db.execute("DELETE FROM switched WHERE task_id=?", (self._task_id,))
+                    return
+                self._db.execute("UPDATE cases SET problem=s.problem, solution=s.solution, spec_id=? FROM staged s "
+                                 "WHERE s.task_id=? AND s.case_id<=? AND s.case_id=cases.id AND cases.task_id=?",
+                                 (mark[0], self._task_id, upto, self._task_id))
+                self._db.execute("DELETE FROM staged WHERE task_id=? AND case_id<=?", (self._task_id, upto))
+
     def _drop_staged(self) -> None:
+        """Drop staged rows that were never switched to."""
         with self._transaction(durable=False):
-            self._db.execute("DELETE FROM staged WHERE task_id=?", (self._task_id,))
+            self._db.execute("DELETE FROM staged WHERE task_id=? AND NOT EXISTS (SELECT 1 FROM switched WHERE "
+                             "task_id=?)", (self._task_id, self._task_id))
+
+    def _settle_staged(self) -> None:
+        """What a stopped re-encode left: a switch finished copying, a draft dropped."""
+        self._copy_staged(-1)
+        self._drop_staged()
 
     def _case_rows(self) -> list[tuple]:
         """(id, kind, score, killed, success, reused) of every case, oldest first."""
@@ -478,8 +509,7 @@ def _stores(spec: Spec, rows, encoded) -> dict[str, CaseStore]:
 
 def _fill(stores, rows, encoded) -> dict[str, CaseStore]:
     for cid, kind, score, killed, success, reused in rows:
-        outcome = None if score is None else Outcome(score, killed or 0, bool(success))
-        stores[kind].append(cid, encoded[cid][0], encoded[cid][1], outcome, reused)
+        stores[kind].append(cid, encoded[cid][0], encoded[cid][1], _outcome(score, killed, success), reused)
     return stores
 
 
@@ -493,7 +523,7 @@ def _caught_up(spec: Spec, stores, snapshot, rows, encoded) -> dict[str, CaseSto
         after = now[before[0]]
         if after != before:
             cid, kind, score, killed, success, _ = after
-            stores[kind].set_outcome(cid, None if score is None else Outcome(score, killed or 0, bool(success)))
+            stores[kind].set_outcome(cid, _outcome(score, killed, success))
     return _fill(stores, rows[len(snapshot):], encoded)
 
 
@@ -556,15 +586,22 @@ def _db_problem(e: sqlite3.Error) -> str:
     return f"cannot use the case library ({text})"
 
 
-_CASE_SELECT = ("SELECT id, kind, problem_xml, solution_xml, problem, solution, score, killed, success, "
-                "source, level, session, created, reused FROM cases WHERE task_id=?")
+# a case's encoding: its staged row while a switch is being copied, else its own
+_CASE_SELECT = ("SELECT id, kind, problem_xml, solution_xml, coalesce(s.problem, c.problem), "
+                "coalesce(s.solution, c.solution), score, killed, success, source, level, session, created, reused "
+                "FROM cases c LEFT JOIN staged s ON s.task_id=c.task_id AND s.case_id=c.id AND EXISTS "
+                "(SELECT 1 FROM switched w WHERE w.task_id=c.task_id) WHERE c.task_id=?")
 
 
 def _case(row) -> Case:
     cid, kind, p_xml, s_xml, p, s, score, killed, success, source, level, session, created, reused = row
-    outcome = None if score is None else Outcome(score, killed or 0, bool(success))
-    return Case(cid, kind, p_xml, s_xml, _decode_json(p), _decode_json(s), outcome,
+    return Case(cid, kind, p_xml, s_xml, _decode_json(p), _decode_json(s), _outcome(score, killed, success),
                 Provenance(source, level, session, created), reused)
+
+
+def _outcome(score, killed, success) -> Outcome | None:
+    """A case's outcome from its row (NULL score: not revised yet)."""
+    return None if score is None else Outcome(score, killed or 0, bool(success))
 
 
 def _text(packet) -> str:

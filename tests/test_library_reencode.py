@@ -43,7 +43,8 @@ def big(tmp_path):
 def stored(library) -> list[tuple]:
     """Every case row as the file holds it (encodings, spec, outcome), and the staged rows."""
     rows = library._db.execute("SELECT id, problem, solution, spec_id, score FROM cases ORDER BY id").fetchall()
-    return rows + library._db.execute("SELECT * FROM staged").fetchall()
+    return rows + library._db.execute("SELECT * FROM staged").fetchall() + library._db.execute(
+        "SELECT * FROM switched").fetchall()
 
 
 def in_thread(job, timeout: float = 60.0) -> None:
@@ -92,6 +93,7 @@ def test_cases_committed_and_revised_during_a_re_encode_are_kept_with_the_new_en
     last = 700 + len(progress) - 1
     assert cases[1].outcome == Outcome(last, 2, True) and list(store.outcomes[0]) == [last, 2.0, 1.0]
     assert big._db.execute("SELECT count(*) FROM staged").fetchone()[0] == 0
+    assert big._db.execute("SELECT count(*) FROM switched").fetchone()[0] == 0
 
 
 def test_a_case_committed_after_a_clear_during_a_re_encode_gets_its_own_encoding(big):
@@ -174,4 +176,27 @@ def test_a_process_killed_midway_through_a_re_encode_leaves_the_old_spec_and_eve
     assert [json.loads(p)["score"] for _, p, *_ in before[:3]] == [0, 1, 2]
     again.reencode(parse_spec(DOUBLED))
     assert [c.problem["score"] for c in again.cases()[:3]] == [0, 2, 4]
+    again.close()
+
+
+def test_a_switch_whose_copy_stops_midway_reads_the_new_encodings_and_is_finished_at_the_next_open(big, tmp_path):
+    """After the switch, the file refuses the copy into the cases after two chunks (a trigger): the new
+    spec is in force, every read gives the new encodings, and opening the library finishes the copy."""
+    big._db.execute(f"CREATE TRIGGER full BEFORE DELETE ON staged WHEN (SELECT count(*) FROM staged) <= "
+                    f"{BIG - 2 * STAGE_CHUNK} BEGIN SELECT RAISE(ABORT, 'database or disk is full'); END")
+    doubled = parse_spec(DOUBLED)
+    big.reencode(doubled)
+    big._db.execute("DROP TRIGGER full")
+    latest = big.spec_history()[-1][0]
+    spec_ids = [r[0] for r in big._db.execute("SELECT spec_id FROM cases ORDER BY id")]
+    assert spec_ids[:2 * STAGE_CHUNK] == [latest] * (2 * STAGE_CHUNK) and latest not in spec_ids[2 * STAGE_CHUNK:]
+    assert big.spec == doubled and [big.case(i).problem["score"] for i in (1, BIG)] == [0, 2 * ((BIG - 1) % 50)]
+    assert all(c.problem["score"] == 2 * (i % 50) for i, c in enumerate(big.cases()))
+    big.close()
+    again = CaseLibrary(tmp_path / "big.sqlite", "toy")
+    assert again.spec == doubled and again.spec_history()[-1][0] == latest
+    assert {r[0] for r in again._db.execute("SELECT DISTINCT spec_id FROM cases")} == {latest}
+    assert stored(again)[BIG:] == []   # nothing staged or switched left
+    assert [again.store().problem["score"].value(r) for r in range(3)] == [0, 2, 4]
+    assert all(c.problem["score"] == 2 * (i % 50) for i, c in enumerate(again.cases()))
     again.close()
