@@ -367,6 +367,28 @@ class CaseLibrary:
         encoder = Encoder(spec)
         given = {cid: (pe, se, _encode_json(pe), _encode_json(se)) for cid, (pe, se) in encoded.items()}
         clears = self._clears
+        snapshot, staged = self._stage_all(encoder, given, progress)
+        stores = _stores(spec, snapshot, given)
+        with self._lock:  # the switch: no case is added, revised or read half-way through
+            locked = time.perf_counter(), time.thread_time()
+            rows = self._case_rows()
+            if self._clears != clears:   # cleared meanwhile (its staged rows with it): a new case may reuse an id
+                snapshot, staged, given, stores = [], set(), {}, _stores(spec, [], {})
+            new = [cid for cid, *_ in rows if cid not in staged]
+            for cid, p, s in _packets_of(self._db, new):
+                given[cid] = _encoded(encoder, cid, p, s)
+            stores = _caught_up(spec, stores, snapshot, rows, given)
+            with self._transaction():
+                self._stage(new, given)
+                spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
+                                           (self._task_id, xml, time.time(), len(rows))).lastrowid
+                self._db.execute("INSERT INTO switched (task_id, spec_id) VALUES (?,?)", (self._task_id, spec_id))
+            self._use_spec(spec, spec_id, stores, xml, encoder)
+            self.reencode_locked = (time.perf_counter() - locked[0], time.thread_time() - locked[1])
+
+    def _stage_all(self, encoder: Encoder, given: dict, progress) -> tuple[list[tuple], set[int]]:
+        """Encode (unless `given`) and stage every case, in chunks, outside the lock; then those added
+        meanwhile. Returns the case rows (`_case_rows`) last staged and the ids staged."""
         snapshot, staged = [], set()
         for round_ in range(CATCH_UP_ROUNDS):   # the cases there now, then those added meanwhile
             rows = self._case_rows()
@@ -383,22 +405,7 @@ class CaseLibrary:
                 staged.update(new[i:i + STAGE_CHUNK])
                 if progress:
                     progress(len(staged), len(rows))
-        stores = _stores(spec, snapshot, given)
-        with self._lock:  # the switch: no case is added, revised or read half-way through
-            locked = time.perf_counter(), time.thread_time()
-            rows = self._case_rows()
-            if self._clears != clears:   # cleared meanwhile (its staged rows with it): a new case may reuse an id
-                snapshot, staged, given, stores = [], set(), {}, _stores(spec, [], {})
-            new = [cid for cid, *_ in rows if cid not in staged]
-            for cid, p, s in _packets_of(self._db, new):
-                given[cid] = _encoded(encoder, cid, p, s)
-            with self._transaction():
-                self._stage(new, given)
-                spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
-                                           (self._task_id, xml, time.time(), len(rows))).lastrowid
-                self._db.execute("INSERT INTO switched (task_id, spec_id) VALUES (?,?)", (self._task_id, spec_id))
-            self._use_spec(spec, spec_id, _caught_up(spec, stores, snapshot, rows, given), xml, encoder)
-            self.reencode_locked = (time.perf_counter() - locked[0], time.thread_time() - locked[1])
+        return snapshot, staged
 
     def _stage(self, ids: list[int], given: dict) -> None:
         """Write the new columns of the cases `ids` to the staged table (inside a transaction)."""
