@@ -23,6 +23,7 @@ from bench.tuning import TUNING_LEVELS, check_readable, check_separate, level_fi
 from bench.unseen import PROTOCOLS, GeneraliseJob, OracleTask, VariantTask, run_task, task_label
 
 VARIANTS, TEST_VARIANTS, QUERIES = 3, 2, 2  # defaults: taught and tested variants per level, states per variant
+DEFAULT_STRATEGIES = ("adaptive", "knn", "random")  # the paper's robots A, B, C; --strategies adds the rest
 
 
 def cpu_seconds() -> float:
@@ -62,7 +63,7 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
 
     t0, cpu0 = time.perf_counter(), cpu_seconds()
     code_digest()  # read once here: the pool's workers inherit it, so every entry of this run has one key
-    strategies = list(strategies or STRATEGIES)
+    strategies = list(strategies or DEFAULT_STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
     check_readable(levels + tuning_levels)
     tuning_run = is_tuning_run(levels, tuning_levels)
@@ -128,7 +129,8 @@ def add_parser(bsub) -> None:
                    help=f"other variants of each level, only tested (default {TEST_VARIANTS})")
     p.add_argument("--teacher", choices=("novice", "skilled"), default="skilled")
     p.add_argument("--seeds", type=int, default=5, help="teaching runs per learner (seeds 0..S-1)")
-    p.add_argument("--strategies", nargs="+", choices=STRATEGIES, help="default: all")
+    p.add_argument("--strategies", nargs="+", choices=STRATEGIES,
+                   help=f"default: {' '.join(DEFAULT_STRATEGIES)} (the paper's robots A, B, C)")
     add_spec_argument(p)
     p.add_argument("--out", type=Path, default=Path("logs/bench-generalise"), help="report folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
