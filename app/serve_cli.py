@@ -33,7 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strategy", choices=("adaptive", "knn", "random"), help="retrieval strategy")
     p.add_argument("-k", type=int, help="cases retrieved")
     p.add_argument("--udp", type=int, metavar="PORT", help="also exchange packets as UDP datagrams on PORT")
-    p.add_argument("--udp-peer", metavar="HOST:PORT", help="where UDP packets go (default 127.0.0.1:PORT+1)")
+    p.add_argument("--udp-peer", metavar="HOST:PORT", help="where UDP packets go and the only sender heard "
+                   "(default 127.0.0.1:PORT+1)")
+    p.add_argument("--udp-sign", action="store_true",
+                   help="sign every datagram with HMAC-SHA256 of the token and take only signed ones")
     p.add_argument("--logs", type=Path, default=DEFAULT_LOGS, help="where session recordings go (default logs/)")
     p.add_argument("--no-record", action="store_true", help="do not record the session")
     token = p.add_mutually_exclusive_group()
@@ -58,10 +61,12 @@ def serve(args) -> int:
             raise ValueError(f"--token: at least {MIN_TOKEN_CHARS} characters")
         token = None if args.no_token else AUTO_TOKEN if args.token is None else args.token
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
-                         args.udp, peer, logs_dir=None if args.no_record else args.logs, token=token)
-    except (ValueError, OSError) as e:  # bad arguments, an unreadable file, a port in use
-        print(f"teachpad serve: {e}")
+                         args.udp, peer, logs_dir=None if args.no_record else args.logs, token=token,
+                         udp_sign=args.udp_sign)
+    except (ValueError, OSError) as e:  # bad arguments, an unreadable or damaged file, a port in use
+        print(f"teachpad serve: {one_line(e)}")
         return 2
+    print(f"teachpad: feature spec: {ws.spec_origin}", flush=True)
     ws.start()
     if ws.recorder is not None:  # SIGTERM finishes the recording; Ctrl-C goes through ws.stop()
         from app.recorder import install_shutdown
@@ -76,6 +81,12 @@ def serve(args) -> int:
     finally:
         ws.stop()
     return 0
+
+
+def one_line(e: Exception) -> str:
+    """An error as one line: its first (a spec lists every problem, one a line) and how many more."""
+    lines = [line for line in str(e).splitlines() if line.strip()] or [type(e).__name__]
+    return lines[0] + (f" (and {len(lines) - 1} more)" if len(lines) > 1 else "")
 
 
 def announce(ws, host: str) -> None:

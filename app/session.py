@@ -33,6 +33,7 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
 - `/robot/motion` (motion_id, kind, arm, start_px, end_px, joint_names, times, positions,
   touch_down_t, lift_t, cancelled), `/robot/behavior` (event, emotion, speech, gesture),
   `/robot/joint_states` (names, positions; at 30 Hz while moving, 1 Hz at rest)
+- `/link/udp` (the UDP link's counters, app.udp.LinkCounters): published by the workstation's loop
 """
 from __future__ import annotations
 
@@ -50,6 +51,7 @@ from app.motion import MotionPlayer
 from app.replay import outcome_dict
 from app.scene import FrameView, GameView
 from app.worker import LearnerThread
+from web_tablet.ballistics import solution_launch
 from web_tablet.level import LevelError, load_level
 from web_tablet.packets import ShotResultPacket, StatePacket, TouchPacket, parse_packet
 from web_tablet.screen import DRAG_RADIUS_PX, TOUCH_RADIUS_PX
@@ -61,6 +63,7 @@ PHASES = ("teacher", "thinking", "moving", "retreating", "flying", "over")
 LEVEL_OVER_PAUSE_S = 3.0        # time to look at the result before the next level starts
 SPEECH_SECONDS = 4.0            # a line stays above Darwin's head this long
 JOINT_STATES_REST_S = 1.0       # joint states are published at 30 Hz while moving, 1 Hz at rest
+CHECK_SAMPLE = 200              # Check tries a new spec on at most this many stored cases (Apply: all)
 CLOSE_ROUNDS = 10               # close(): at most this many rounds of waiting for and announcing jobs
 
 
@@ -345,12 +348,12 @@ class Session:
             self.revision += 1
             turn = self._turn_started
 
-            screen, rest = self.tablet.screen, self.body.rest_pose()
+            screen, game, rest = self.tablet.screen, self.tablet.game, self.body.rest_pose()
 
             def job():
                 proposal = self.learner.propose(state_xml)
                 everyone = self.learner.retrieve(state_xml, k=max(1, self.learner.library.count("demonstration")))
-                start_px, end_px = screen.drag_for_launch(*solution_launch(proposal.solution))
+                start_px, end_px = screen.drag_for_launch(*solution_launch(proposal.solution, game))
                 plan = self.body.plan(start_px, end_px, rest)
                 distances = dict(zip((int(i) for i in everyone.case_ids), map(float, everyone.distances)))
                 return proposal, distances, (plan, start_px, end_px)
@@ -588,29 +591,53 @@ class Session:
         return self._spec_text
 
     def check_spec(self, text: str) -> list[str]:
-        """Every problem of a spec text, as `spec:line:col: message` (empty: it can be applied); the
-        last state packet serves as the sample the spec's XPaths must extract from."""
-        from learner.spec import check_spec
+        """Every problem of a spec text, as `spec:line:col: message` (empty: it can be applied): its
+        XML, schema and XPaths, then its features extracted from the current state packet and from up
+        to `CHECK_SAMPLE` stored cases, under the time budget per packet (learner.budget)."""
+        from learner.budget import encode_within_budget
+        from learner.spec import check_spec, parse_spec
 
-        return check_spec(text, source="spec", sample_packet=self._last_state_xml or None)
-
-    def apply_spec(self, text: str, on_done=None) -> list[str]:
-        """Check `text`; if good, re-encode the library and retrain on the slow lane, and return [].
-        A bad spec changes nothing; its errors are returned."""
-        from learner.spec import SpecError, parse_spec
-
-        errors = self.check_spec(text)
+        errors = check_spec(text, source="spec")
         if errors:
             return errors
-        try:
-            spec = parse_spec(text, source="spec")
-        except SpecError as e:
-            return e.errors
+        samples, _ = self._spec_samples(CHECK_SAMPLE)
+        return [str(p) for p in encode_within_budget(text, "spec", samples, parse_spec(text, "spec")).problems]
+
+    def _spec_samples(self, limit: int | None) -> tuple[list, list[int]]:
+        """The packets a new spec is tried on: the current state packet, then the stored cases' (with
+        their ids, in the same order)."""
+        from learner.budget import Sample
+
+        cases = self.learner.library.packets(limit)
+        current = [Sample("the current state packet", problem=self._last_state_xml)] if self._last_state_xml else []
+        return current + [Sample(f"case {cid}", p, s) for cid, p, s in cases], [cid for cid, _, _ in cases]
+
+    def apply_spec(self, text: str, on_done=None) -> list[str]:
+        """Check `text` (its XML, schema and XPaths); if good, return [] and, on the slow lane, encode
+        every stored case with it under the time budget per packet, then re-encode the library and
+        retrain. Teaching goes on meanwhile: a demonstration committed during it waits only for the
+        final write. A bad spec, or one too costly on any packet, changes nothing: its errors are
+        returned now, or given to `on_done` as a `SpecError` naming spec:LINE:COL."""
+        from learner.budget import encode_within_budget
+        from learner.spec import SpecError, check_spec, parse_spec
+
+        errors = check_spec(text, source="spec")
+        if errors:
+            return errors
+        spec = parse_spec(text, source="spec")
         self.busy = "re-encoding the library"
         self.revision += 1
+        library = self.learner.library
 
         def job():
-            self.learner.apply_spec(spec)
+            samples, ids = self._spec_samples(None)
+            evaluation = encode_within_budget(text, "spec", samples, spec)
+            if not evaluation.ok:
+                raise SpecError(evaluation.problems)
+            encoded = dict(zip(ids, evaluation.encoded[len(samples) - len(ids):]))
+            if self.learner.library is not library:
+                raise ValueError("the library was switched meanwhile; apply the spec again")
+            self.learner.apply_spec(spec, text, encoded)
             return self.learner.library.count(None)
 
         def done(n, error, finished):
@@ -739,9 +766,3 @@ def packet_topic(packet) -> tuple[str, dict]:
     return "/tablet/shot_result", {k: getattr(packet, k) for k in (
         "seq", "touch_seq", "level", "attempt", "score_gained", "score", "pigs_killed", "blocks_destroyed",
         "won", "lost")}
-
-
-def solution_launch(solution: dict) -> tuple[float, float]:
-    """The launch (angle degrees, power) in a retrieved solution."""
-    return float(solution["angle"]), float(solution["power"])
-

@@ -30,8 +30,8 @@ from bench.learners import make_learner
 from bench.stopping import Attempt, stop_reason
 from bench.teachers import Novice, make_teacher
 from learner.retrieval import AdaptiveRetriever, KNNRetriever
-from learner.reuse import adapt
 from robot.gesture import plan_touch
+from web_tablet.ballistics import solution_launch
 from web_tablet.level import load_level
 from web_tablet.screen import MIN_POWER, px_to_uv
 from web_tablet.tablet import Tablet
@@ -172,9 +172,9 @@ class Run:
                 tablet.game.restore(snap)
                 asked += 1
                 retrieval = self.learner.retrieve(state)
-            solution = self.solution(retrieval)
-            gap = self.reach.plan(*drag(tablet, solution["angle"], solution["power"]))
-            touch, result = fire(tablet, solution["angle"], solution["power"], "robot")
+            angle, power = solution_launch(self.solution(state, retrieval), tablet.game)
+            gap = self.reach.plan(*drag(tablet, angle, power))
+            touch, result = fire(tablet, angle, power, "robot")
             self.learner.record_trial(state, touch.packet, result, reused=retrieval.case_ids[0],
                                       provenance={"source": "robot", "level": level,
                                                   "session": self.job.label()})
@@ -186,10 +186,10 @@ class Run:
             shot += 1
         return Attempt(tablet.game.score, tablet.game.phase == "won"), asked
 
-    def solution(self, retrieval, method: str | None = None, learner=None) -> dict:
-        retriever = (learner or self.learner).retriever
-        return adapt(retriever.spec, retriever.model_.store, retrieval.rows, retrieval.distances,
-                     list(retrieval.weights.values()), method)
+    def solution(self, state: str, retrieval, method: str | None = None, learner=None) -> dict:
+        """Darwin's reuse of what he retrieved in this state (adapted to it if his learner adapts)."""
+        learner = learner or self.learner
+        return learner.retriever.solution(learner.encode_problem(state), retrieval, method)
 
     def counted_as(self, i: int) -> str:
         """The level name the demonstrations and attempts on teaching level i are counted under."""
@@ -237,8 +237,7 @@ class Run:
             if equal is not None:
                 self.result.diagnostics.append(self.compare_with_equal(equal, problem, retrieval, k))
             for reuse in self.job.reuses:
-                sol = self.solution(retrieval, reuse, learner)
-                launch = (sol["angle"], sol["power"])
+                launch = solution_launch(self.solution(state, retrieval, reuse, learner), tablet.game)
                 if launch not in played:
                     tablet.game.restore(snap)
                     touch, _ = fire(tablet, *launch, "robot")

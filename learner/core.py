@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from learner.library import CaseLibrary, Provenance
 from learner.outcome import Outcome, OutcomeError, OutcomeReader
 from learner.retrieval import Retrieval, make_retriever
-from learner.reuse import adapt
 from learner.spec import Spec, parse_spec
 
 
@@ -57,14 +56,17 @@ class Learner:
             retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
             self.retriever, self._strategy, self._k = retriever, strategy, k or self._k
 
-    def apply_spec(self, spec: Spec | str) -> None:
-        """Use a new spec: re-encode every case from its raw packets and refit. A spec that does not
-        parse, or cannot encode a stored case, raises and leaves the learner as it was."""
+    def apply_spec(self, spec: Spec | str, text: str | None = None, encoded: dict | None = None) -> None:
+        """Use a new spec: re-encode every case from its raw packets and refit; the library keeps
+        `text` (the spec as written; default: the spec's own XML) as its active spec; `encoded`: the
+        cases already encoded with it (`CaseLibrary.reencode`). A spec that does not parse, or cannot
+        encode a stored case, raises and leaves the learner as it was."""
+        text = spec if isinstance(spec, str) and text is None else text
         spec = _as_spec(spec)
         outcomes = OutcomeReader(spec.outcome) if spec.outcome else None
         retriever = make_retriever(spec, self._strategy, self._k, self.seed)
         with self._fit_lock:
-            self.library.reencode(spec)
+            self.library.reencode(spec, text=text, encoded=encoded)
             retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
             self.spec, self._outcomes, self.retriever = spec, outcomes, retriever
 
@@ -116,11 +118,9 @@ class Learner:
     def propose(self, state_xml, k: int | None = None) -> Proposal:
         """Retrieve and reuse: the solution to perform in this state."""
         retriever = self.retriever
-        retrieval = retriever.query(self.library.encode_problem(state_xml), k)
-        store = retriever.model_.store
-        solution = adapt(retriever.spec, store, retrieval.rows, retrieval.distances,
-                         list(retrieval.weights.values()))
-        return Proposal(solution, retrieval, retriever.spec.reuse)
+        problem = self.library.encode_problem(state_xml)
+        retrieval = retriever.query(problem, k)
+        return Proposal(retriever.solution(problem, retrieval), retrieval, retriever.spec.reuse)
 
 
 def _as_spec(spec) -> Spec:
