@@ -19,9 +19,15 @@ def register(sub, extra_speed_sections=None) -> None:
     p.add_argument("--seconds", type=float, help="how long the sections that run for a set time run "
                                                   "(the classroom: 60 s unless given)")
 
+    p.add_argument("--markdown", metavar="FILE", help="print the figures with a goal of FILE (a --json output) as "
+                                                      "a Markdown table, and run nothing")
+
     def run_speed(args) -> int:
         extra = extra_speed_sections() if extra_speed_sections else {}
         try:
+            if args.markdown:
+                print(speed.markdown(speed.load_results(args.markdown, raw=True)), end="")
+                return 0
             speed.run(args.only, extra, as_json=args.json, compare=args.compare, seconds=args.seconds)
         except ValueError as e:
             print(f"teachpad bench speed: {e}", file=sys.stderr)

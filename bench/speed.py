@@ -82,15 +82,18 @@ def builtin_sections() -> dict[str, Section]:
     return speed_sections.SECTIONS
 
 
-def load_results(path) -> dict:
-    """An earlier `--json` output, by (section, name); a file that is not one is refused with its name."""
+def load_results(path, raw: bool = False) -> dict:
+    """An earlier `--json` output, its figures by (section, name) (`raw`: as they are in the file); a file
+    that is not one is refused with its name."""
     try:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
-        return {"machine": data.get("machine", {}),
-                "measurements": {(m["section"], m["name"]): m for m in data["measurements"]}}
+        by_name = {(m["section"], m["name"]): m for m in data["measurements"]}
+        if not all(isinstance(m["value"], (int, float, type(None))) for m in by_name.values()):
+            raise ValueError("a value is not a number")
+        return data if raw else {"machine": data.get("machine", {}), "measurements": by_name}
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
-        raise ValueError(f"--compare {path}: not a `teachpad bench speed --json` output ({e})") from None
+        raise ValueError(f"{path}: not a `teachpad bench speed --json` output ({e})") from None
 
 
 def ratio(now: float, before: float) -> float:
@@ -175,8 +178,31 @@ def run(only: Iterable[str] | None = None, extra_sections: dict[str, Section] | 
         doc = {"machine": measured_on, "measurements": [{**r, "value": _json_number(r["value"])} for r in rows]}
         if earlier:
             doc["compared_with"] = {"file": str(compare), "machine": earlier["machine"]}
-        out(json.dumps(doc, indent=2))
+        out(dumps(doc))
     return results
+
+
+def dumps(doc: dict) -> str:
+    """JSON with one line per figure (a committed run diffs figure by figure)."""
+    parts = [f" {json.dumps(k)}: {json.dumps(v)}" for k, v in doc.items() if k != "measurements"]
+    rows = ",\n".join("  " + json.dumps(m) for m in doc["measurements"])
+    return "{\n" + ",\n".join(parts + [f' "measurements": [\n{rows}\n ]']) + "\n}"
+
+
+def markdown(doc: dict) -> str:
+    """The figures of a `--json` output that have a goal, as a Markdown table, with the machine and
+    load they were measured at."""
+    m = doc["machine"]
+    lines = [f"Measured on {m.get('cpus')} cores ({m.get('processor')}), Python {m.get('python')}, load average "
+             f"{m.get('load_1min')} at the start and {m.get('load_1min_end')} at the end of the "
+             f"{m.get('seconds', 0) / 60:.0f}-minute run.", "",
+             "| part | figure | measured | goal | note |", "|---|---|---|---|---|"]
+    for row in doc["measurements"]:
+        if row.get("target"):
+            value = "not measured" if row["value"] is None else f"{row['value']:.4g} {row['unit']}"
+            cells = [row["section"], row["name"], value, row["target"], row.get("note", "")]
+            lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _json_number(v: float):

@@ -91,3 +91,28 @@ def test_compare_refuses_a_file_that_is_not_a_speed_output(tmp_path, capsys, con
     assert main(["bench", "speed", "--only", "physics", "--compare", str(bad)]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err and "not a `teachpad bench speed --json` output" in err
+
+
+def test_dumps_writes_one_line_per_figure_and_reads_back():
+    doc = {"machine": {"cpus": 2, "load_1min": 0.5},
+           "measurements": [{"section": "s", "name": f"figure {i}", "value": i / 3, "unit": "ms", "target": "",
+                             "note": "", "series": [[0.0, 1.0], [1.0, 2.0]] if i else None} for i in range(3)]}
+    text = speed.dumps(doc)
+    assert json.loads(text) == doc
+    assert [line for line in text.splitlines() if '"section"' in line] == \
+        ["  " + json.dumps(m) + ("," if i < 2 else "") for i, m in enumerate(doc["measurements"])]
+
+
+def test_markdown_lists_the_figures_with_a_goal():
+    doc = {"machine": {"cpus": 2, "processor": "P", "python": "3.11", "load_1min": 1.5, "load_1min_end": 2.0,
+                       "seconds": 600},
+           "measurements": [{"section": "app", "name": "idle CPU", "value": 4.25, "unit": "%", "target": "<= 5 %",
+                             "note": "one client"},
+                            {"section": "app", "name": "no goal", "value": 1.0, "unit": "ms", "target": "", "note": ""},
+                            {"section": "physics", "name": "skipped", "value": None, "unit": "x",
+                             "target": ">= 200x", "note": "no levels | here"}]}
+    text = speed.markdown(doc)
+    assert "load average 1.5 at the start and 2.0 at the end of the 10-minute run" in text
+    rows = [line for line in text.splitlines() if line.startswith("| app") or line.startswith("| physics")]
+    assert rows == ["| app | idle CPU | 4.25 % | <= 5 % | one client |",
+                    "| physics | skipped | not measured | >= 200x | no levels / here |"]
