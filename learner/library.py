@@ -352,7 +352,7 @@ class CaseLibrary:
         `ExtractionError` naming it and change nothing. `encoded`: case id -> (problem, solution)
         already encoded with `spec` elsewhere (learner.budget). `progress(staged, total)` is called,
         outside the lock, after each chunk staged."""
-        with self._reencoding:
+        with self._reencoding, self._checkpoint_after():
             self._settle_staged()
             try:
                 self._switch(spec, text or spec.to_xml(), encoded or {}, progress)
@@ -362,6 +362,23 @@ class CaseLibrary:
                 raise
             with contextlib.suppress(sqlite3.Error):   # switched: a copy the file refuses, the next open finishes
                 self._copy_staged(STAGE_CHUNK)
+
+    @contextlib.contextmanager
+    def _checkpoint_after(self):
+        """No automatic WAL checkpoint inside the commits made meanwhile (the re-encode's writes would
+        make one, which copies them into the file and waits for the disk with the lock held); one
+        checkpoint afterwards, from a connection of its own, beside the writer."""
+        with self._lock:
+            (pages,) = self._db.execute("PRAGMA wal_autocheckpoint").fetchone()
+            self._db.execute("PRAGMA wal_autocheckpoint=0")
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._db.execute(f"PRAGMA wal_autocheckpoint={int(pages)}")
+            if str(self.path) != ":memory:":
+                with contextlib.suppress(sqlite3.Error), contextlib.closing(sqlite3.connect(self.path)) as db:
+                    db.execute("PRAGMA wal_checkpoint(PASSIVE)")
 
     def _switch(self, spec: Spec, xml: str, encoded: dict, progress) -> None:
         encoder = Encoder(spec)
