@@ -130,21 +130,28 @@ def apply_section(tmp: Path) -> list[Measurement]:
 
     commits, took = _commits_during_apply(learner, apply)
     locked, locked_cpu = library.reencode_locked
+    alone, _ = _commits_during_apply(learner, lambda: time.sleep(took))   # the same, nothing else running
     library.close()
     load = f"load {os.getloadavg()[0]:.1f}"
     if not commits:
         return [Measurement(SECTION, "commit during Apply", float("nan"), "ms",
                             note=f"no commit fitted in an Apply of {took * 1e3:.0f} ms; {load}")]
-    commits.sort()
     during = f"{len(commits)} commits during an Apply of {took * 1e3:.0f} ms on {APPLY_CASES} cases"
     return [
-        Measurement(SECTION, "commit during Apply, median", 1e3 * commits[len(commits) // 2], "ms",
-                    note=f"{during}; {load}"),
-        Measurement(SECTION, "commit during Apply, p95", 1e3 * commits[int(0.95 * (len(commits) - 1))], "ms",
-                    target="<= 50 ms", note=f"slowest {1e3 * commits[-1]:.0f} ms; {load}"),
+        Measurement(SECTION, "commit during Apply, median", _ms(commits, 0.5), "ms", note=f"{during}; {load}"),
+        Measurement(SECTION, "commit during Apply, p95", _ms(commits, 0.95), "ms", target="<= 50 ms",
+                    note=f"slowest {_ms(commits, 1.0):.0f} ms; {load}"),
+        Measurement(SECTION, "commit with no Apply running, p95", _ms(alone, 0.95), "ms",
+                    note=f"median {_ms(alone, 0.5):.1f}, slowest {_ms(alone, 1.0):.0f} ms, {len(alone)} commits"),
         Measurement(SECTION, "library lock held by Apply's switch", 1e3 * locked, "ms",
                     note=f"{1e3 * locked_cpu:.1f} ms of it CPU"),
     ]
+
+
+def _ms(seconds: list[float], q: float) -> float:
+    """The `q` quantile of `seconds`, in ms."""
+    ordered = sorted(seconds)
+    return 1e3 * ordered[round(q * (len(ordered) - 1))]
 
 
 def section() -> list[Measurement]:

@@ -39,7 +39,7 @@ from learner.spec import Spec, parse_spec
 KINDS = ("demonstration", "trial")
 SCHEMA_VERSION = 1
 CATCH_UP_ROUNDS = 3   # a re-encode encodes the cases added meanwhile this often before it locks
-STAGE_CHUNK = 100     # staged encodings per transaction (a case committed meanwhile waits for one chunk)
+STAGE_CHUNK = 50      # cases staged or copied per transaction (a case committed meanwhile waits for one)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS task (id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL, created REAL NOT NULL);
