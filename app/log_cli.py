@@ -6,13 +6,14 @@ import json
 from pathlib import Path
 
 from app import log_summary
-from app.log_reader import LogError, is_finished, read_log, recover
+from app.log_reader import LogError, read_log, recover
 
 
 def register(sub) -> None:
-    p = sub.add_parser("recover", help="turn an unfinished session recording into a valid, indexed file")
+    p = sub.add_parser("recover", help="turn an unfinished or damaged session recording into a valid, indexed "
+                                       "file (in place only when nothing is lost; else beside it)")
     p.add_argument("log", type=Path, help="the .mcap file")
-    p.add_argument("-o", "--out", type=Path, help="write here instead of replacing LOG (LOG is kept)")
+    p.add_argument("-o", "--out", type=Path, help="write here instead of in place (LOG is kept)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=run_recover)
 
@@ -35,10 +36,9 @@ def register(sub) -> None:
 
 
 def run_recover(args) -> int:
+    """Exit 0: recovered with nothing lost (or nothing to do); 1: something could not be read (the
+    original is kept), or nothing recovered; 2: not a recording, or being written."""
     try:
-        if is_finished(args.log) and args.out is None:
-            print(f"{args.log}: already finished; nothing to recover")
-            return 0
         report = recover(args.log, args.out)
     except LogError as e:
         print(f"teachpad recover: {e}")
@@ -49,7 +49,7 @@ def run_recover(args) -> int:
         print(report.describe())
         for problem in report.problems:
             print(f"  {problem}")
-    return 0 if report.recovered else 1
+    return 0 if report.nothing_to_do or report.lossless else 1
 
 
 def run_summary(args) -> int:

@@ -1,15 +1,21 @@
-"""Reading session recordings, finished or not, and recovering unfinished ones into valid indexed files.
+"""Reading session recordings, finished or not, damaged or not, and recovering them into valid indexed files.
 
 A recording that was not finished (the process was killed, the machine crashed) has no summary and no
-footer; mcap's stock readers then yield nothing. `read_log()` reads the file linearly, record by record,
-keeps every intact chunk and stops at the first truncated or garbled record, saying where. `recover()`
-rewrites what it found into a finished, indexed MCAP file and replaces the original only once the new
-file has been read back and holds every message found.
+footer; one that was damaged afterwards may have bad bytes anywhere. mcap's stock readers then yield
+nothing, or stop at the damage. `read_log()` takes every intact record `app.log_scan` finds in the file
+(it resynchronises past bad bytes), then, when the file's summary is intact, every chunk, attachment and
+metadata record its indexes point to that the scan did not reach, and what it promises (its
+statistics). `recover()` rewrites that into a finished, indexed file. The copy
+replaces the original only when nothing is lost by it: it reads back with every message found, holds
+every message, attachment and metadata record the original's index promises, and only an unfinished end
+(a record cut short by a kill) was discarded. Otherwise both are kept: the original as it was, the copy
+beside it as `<name>.recovered.mcap`, and the report says what the copy lacks and why.
 """
 from __future__ import annotations
 
 import io
 import json
+import mmap
 import os
 import time
 from dataclasses import dataclass, field
@@ -17,11 +23,12 @@ from pathlib import Path
 from typing import Iterator
 
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, Footer, Header, Message,
+                          Metadata, MetadataIndex, Schema, Statistics)
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
+from app.log_scan import MAGIC, Gap, Intact, RecordError, read_record, scan
 from app.recorder import encode
 from app.recorder_topics import LOG_FORMAT_VERSION, TOPICS, topic
 
@@ -30,7 +37,7 @@ try:
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None
 
-MAGIC = b"\x89MCAP0\r\n"
+RECOVERED_SUFFIX = ".recovered"  # <name>.recovered.mcap: a copy kept beside a damaged original
 
 
 class LogError(Exception):
@@ -51,6 +58,14 @@ class LogMessage:
         return json.loads(self.data)
 
 
+@dataclass(frozen=True)
+class Promise:
+    """What a file's summary says it holds (None: the summary does not say)."""
+    messages: int | None
+    attachments: int
+    metadata: int
+
+
 @dataclass
 class Recording:
     """Everything intact found in one file, in file order, and what was wrong with the rest."""
@@ -62,9 +77,31 @@ class Recording:
     messages: list[Message] = field(default_factory=list)
     attachments: list[Attachment] = field(default_factory=list)
     metadata: list[Metadata] = field(default_factory=list)
-    finished: bool = False  # a footer was reached
+    finished: bool = False  # a footer and the closing magic were reached
     problems: list[str] = field(default_factory=list)
-    good_bytes: int = 0  # offset just after the last intact record
+    gaps: list[Gap] = field(default_factory=list)  # byte ranges that held nothing intact
+    index: Promise | None = None  # what the summary promises, when it could be read
+    dropped: int = 0  # messages found on a channel nobody defines
+
+    @property
+    def discarded_bytes(self) -> int:
+        return sum(g.end - g.start for g in self.gaps)
+
+    @property
+    def damaged(self) -> bool:
+        """Something once written whole was lost (not merely an unfinished end)."""
+        return self.dropped > 0 or any(not g.truncated for g in self.gaps)
+
+    def missing(self) -> list[str]:
+        """What the index promises that was not found."""
+        if self.index is None:
+            return []
+        have = {"messages": len(self.messages), "attachments": len(self.attachments),
+                "metadata records": len(self.metadata)}
+        want = {"messages": self.index.messages, "attachments": self.index.attachments,
+                "metadata records": self.index.metadata}
+        return [f"{want[k] - have[k]} of the {want[k]} {k} its index promises" for k in have
+                if want[k] is not None and have[k] < want[k]]
 
     def log_messages(self, topics: set[str] | None = None) -> Iterator[LogMessage]:
         for m in self.messages:
@@ -84,92 +121,129 @@ class Recording:
         return None
 
 
-def _open_checked(path: Path):
+def read_log(path: str | os.PathLike) -> Recording:
+    """Every intact record of the recording at `path`, finished or not, damaged or not
+    (`Recording.problems` says what was lost and where). Raises LogError only when the file holds no
+    MCAP record at all."""
+    path = Path(path)
     if not path.is_file():
         raise LogError(f"{path}: no such file")
     size = path.stat().st_size
     if size == 0:
         raise LogError(f"{path}: empty file (the recorder was killed before writing its header)")
-    f = open(path, "rb")
-    head = f.read(len(MAGIC))
-    if head != MAGIC[: len(head)] or len(head) < len(MAGIC):
-        f.close()
-        raise LogError(f"{path}: not an MCAP file (starts with {head[:8]!r}, expected {MAGIC!r})")
-    f.seek(0)
-    return f, size
-
-
-def read_log(path: str | os.PathLike) -> Recording:
-    """Every intact record of the recording at `path`, finished or not (`Recording.problems` says what
-    was lost). Raises LogError only when the file is not MCAP at all."""
-    path = Path(path)
-    f, size = _open_checked(path)
     result = Recording(path, size)
-    with f:
-        reader = StreamReader(f, emit_chunks=True, record_size_limit=size)
-        records = reader.records
-        while True:
-            start = f.tell()
-            try:
-                record = next(records)
-            except StopIteration:
-                break
-            except Exception as e:  # EndOfFile, struct.error, bad lengths: a half-written record
-                result.problems.append(_truncation(path, start, size, e))
-                break
-            result.good_bytes = f.tell()
-            _take(result, record, start)
-            if isinstance(record, Footer):
-                try:  # the closing magic after the footer
-                    next(records, None)
-                    result.finished = True
-                except Exception as e:
-                    result.problems.append(_truncation(path, f.tell(), size, e))
-                break
+    found: list[tuple[int, int, Message]] = []  # (offset, position in its chunk, message)
+    seen: set[int] = set()
+    summary: list = []  # the summary's statistics and index records, wherever the scan met them
+    with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+        head = bytes(buf[:len(MAGIC)])
+        for item in scan(buf, size):
+            if isinstance(item, Gap):
+                result.gaps.append(item)
+                result.problems.append(_describe_gap(path, size, item))
+            elif isinstance(item.record, (Statistics, ChunkIndex, AttachmentIndex, MetadataIndex)):
+                summary.append(item.record)
+            else:
+                _take(result, item, found, seen)
+        _take_indexed(result, summary, buf, size, found, seen)
+    if not seen and head != MAGIC:
+        raise LogError(f"{path}: not an MCAP file (starts with {head!r}, expected {MAGIC!r}; "
+                       "no intact record anywhere)")
+    result.messages = [m for _, _, m in sorted(found, key=lambda t: (t[0], t[1]))]
+    _resolve_channels(result)
     if not result.finished and not result.problems:
         result.problems.append(f"{path}: no footer: the recording was not finished "
                                f"(all {size} bytes read, every record intact)")
     return result
 
 
-def _truncation(path: Path, start: int, size: int, e: BaseException) -> str:
-    if start >= size:
-        return f"{path}: ends at byte {size} without a footer: the recording was not finished"
-    return (f"{path}: byte {start} of {size}: record unreadable ({type(e).__name__}: {e}); "
-            f"{size - start} bytes from there discarded")
+def _describe_gap(path: Path, size: int, g: Gap) -> str:
+    if g.truncated:
+        return (f"{path}: byte {g.start} of {size}: the recording ends inside a record ({g.reason}); "
+                f"{g.end - g.start} bytes of an unfinished write discarded")
+    to = "the end of the file" if g.end == size else f"byte {g.end}, where an intact record begins"
+    return f"{path}: byte {g.start} of {size}: unreadable ({g.reason}); skipped {g.end - g.start} bytes, to {to}"
 
 
-def _take(result: Recording, record, offset: int) -> None:
+def _take(result: Recording, item: Intact, found: list, seen: set[int]) -> None:
+    if item.offset in seen:
+        return
+    seen.add(item.offset)
+    record = item.record
+    if item.note:
+        result.problems.append(f"{result.path}: byte {item.offset}: chunk read by its own fields ({item.note})")
     if isinstance(record, Header):
         result.header_library = record.library
     elif isinstance(record, Chunk):
-        try:
-            inner = breakup_chunk(record, validate_crc=True)
-        except Exception as e:  # CRC mismatch, undecompressible data, garbled inner records
-            result.problems.append(f"{result.path}: byte {offset}: chunk skipped ({e})")
-            return
-        for r in inner:
-            _take(result, r, offset)
-    elif isinstance(record, Schema):
-        result.schemas[record.id] = record
-    elif isinstance(record, Channel):
-        result.channels[record.id] = record
+        for i, r in enumerate(item.contents):
+            if isinstance(r, Message):
+                found.append((item.offset, i, r))
+            else:
+                _define(result, r)
+    elif isinstance(record, (Schema, Channel)):
+        _define(result, record)
     elif isinstance(record, Message):
-        if record.channel_id in result.channels or _table_channel(result, record.channel_id):
-            result.messages.append(record)
-        else:
-            result.problems.append(f"{result.path}: byte {offset}: message on unknown channel "
-                                   f"{record.channel_id} skipped")
+        found.append((item.offset, 0, record))
     elif isinstance(record, Attachment):
         result.attachments.append(record)
     elif isinstance(record, Metadata):
         result.metadata.append(record)
+    elif isinstance(record, Footer):
+        result.finished = item.end + len(MAGIC) <= result.size
+
+
+def _define(result: Recording, record) -> None:
+    table = result.schemas if isinstance(record, Schema) else result.channels
+    table.setdefault(record.id, record)
+
+
+def _take_indexed(result: Recording, summary: list, buf, size: int, found: list, seen: set[int]) -> None:
+    """What the summary promises, and the records its indexes name that the scan did not take. (mcap's
+    seeking reader would read the same summary, but refuses a file whose first bytes are damaged.)"""
+    stats = [r for r in summary if isinstance(r, Statistics)]
+    indexes = {kind: [r for r in summary if isinstance(r, kind)] for kind in (ChunkIndex, AttachmentIndex, MetadataIndex)}
+    if not stats and not any(indexes.values()):
+        return
+    s = stats[-1] if stats else None
+    result.index = Promise(s.message_count if s else None,
+                           s.attachment_count if s else len(indexes[AttachmentIndex]),
+                           s.metadata_count if s else len(indexes[MetadataIndex]))
+    offsets = [("chunk", r.chunk_start_offset) for r in indexes[ChunkIndex]]
+    offsets += [("attachment", r.offset) for r in indexes[AttachmentIndex]]
+    offsets += [("metadata", r.offset) for r in indexes[MetadataIndex]]
+    for kind, offset in offsets:
+        if offset in seen:
+            continue
+        try:
+            item = read_record(buf, offset, size)
+        except RecordError as e:
+            if not any(g.start <= offset < g.end for g in result.gaps):  # else said already
+                result.problems.append(f"{result.path}: byte {offset}: the {kind} the index names there is "
+                                       f"not intact ({e})")
+            continue
+        _take(result, item, found, seen)
+
+
+def _resolve_channels(result: Recording) -> None:
+    """Keep the messages whose channel is defined somewhere (a chunk, the summary, the topic table)."""
+    lost: dict[int, int] = {}
+    kept = []
+    for m in result.messages:
+        if m.channel_id in result.channels or _table_channel(result, m.channel_id):
+            kept.append(m)
+        else:
+            lost[m.channel_id] = lost.get(m.channel_id, 0) + 1
+    result.messages = kept
+    result.dropped = sum(lost.values())
+    for cid, n in sorted(lost.items()):
+        result.problems.append(f"{result.path}: {n} messages on channel {cid}, defined nowhere intact, skipped")
 
 
 def _table_channel(result: Recording, channel_id: int) -> bool:
     """A channel whose definition was in a lost chunk: a teachpad recorder registers schema and channel
     i for topic i of `TOPICS` (same log format), so the definition can be restored from the table."""
-    if not result.header_library.startswith("teachpad/") or not 1 <= channel_id <= len(TOPICS):
+    own = result.header_library.startswith("teachpad/") or not result.header_library
+    if not own or not 1 <= channel_id <= len(TOPICS):
         return False
     if result.metadata_dict().get("log_format", {}).get("version") != LOG_FORMAT_VERSION:
         return False
@@ -212,28 +286,47 @@ def in_use(path: str | os.PathLike) -> bool:
 @dataclass
 class RecoveryReport:
     path: Path
-    recovered: bool
+    recovered: bool        # a finished, indexed copy was written and read back whole
+    out: Path | None = None  # where that copy is (the original's own path when it replaced it)
+    replaced: bool = False   # the copy replaced the original: nothing the original held was lost
     messages: int = 0
     attachments: int = 0
     by_topic: dict[str, int] = field(default_factory=dict)
     last_log_time: int = 0
     discarded_bytes: int = 0
+    missing: list[str] = field(default_factory=list)  # what the original's index promises the copy lacks
+    damaged: bool = False  # bytes once written whole were unreadable (not merely an unfinished end)
     problems: list[str] = field(default_factory=list)
     seconds: float = 0.0
     from_library: int = 0  # messages added from the library file (committed, never recorded)
     reconciled: str = ""   # what the library reconciliation consulted
+    nothing_to_do: bool = False  # finished and intact already
+
+    @property
+    def lossless(self) -> bool:
+        """Recovered, and everything the original held (and promised) is in the copy."""
+        return self.recovered and not self.missing and not self.damaged
 
     def describe(self) -> str:
+        if self.nothing_to_do:
+            return f"{self.path}: already finished, every record intact; nothing to recover"
         if not self.recovered:
-            return f"{self.path}: not recovered: " + "; ".join(self.problems)
+            return f"{self.path}: not recovered, left as it was: " + "; ".join(self.problems)
         added = f", {self.from_library} more from the library" if self.from_library else ""
-        return (f"{self.path}: recovered {self.messages} messages{added} and {self.attachments} attachments "
-                f"in {self.seconds:.2f} s; {self.discarded_bytes} bytes discarded")
+        what = (f"{self.messages} messages{added} and {self.attachments} attachments in {self.seconds:.2f} s; "
+                f"{self.discarded_bytes} bytes discarded")
+        if self.replaced:
+            return f"{self.path}: recovered in place: {what}"
+        lacks = "; ".join(self.missing + (["damaged bytes skipped"] if self.damaged else []))
+        return (f"{self.path}: kept as it was; recovered copy {self.out}: {what}"
+                + (f" (the copy lacks: {lacks})" if lacks else ""))
 
     def as_dict(self) -> dict:
-        return {"path": str(self.path), "recovered": self.recovered, "messages": self.messages,
+        return {"path": str(self.path), "recovered": self.recovered, "out": str(self.out or ""),
+                "replaced": self.replaced, "lossless": self.lossless, "messages": self.messages,
                 "attachments": self.attachments, "by_topic": self.by_topic,
                 "last_log_time": self.last_log_time, "discarded_bytes": self.discarded_bytes,
+                "missing": self.missing, "damaged": self.damaged,
                 "from_library": self.from_library, "reconciled": self.reconciled,
                 "problems": self.problems, "seconds": round(self.seconds, 3)}
 
@@ -273,10 +366,11 @@ def rewrite(found: Recording, out: io.BufferedIOBase, extra: list[tuple[str, int
 
 def recover(path: str | os.PathLike, out: str | os.PathLike | None = None,
             reconcile: bool = True) -> RecoveryReport:
-    """Rewrite an unfinished recording into a valid indexed file: to `out`, or in place (the original is
-    replaced only after the new file was read back with every message). With `reconcile`, cases and
-    outcomes the session's library committed but the recording never received are added (see
-    `app.log_reconcile`). Raises LogError for a file that is not MCAP or is being written."""
+    """Rewrite a recording, unfinished or damaged, into a valid indexed file: to `out` (the original is
+    kept), or in place. In place, the copy replaces the original only when nothing is lost by it (see
+    the module doc); otherwise it is written beside it (`copy_path`) and both are kept. With `reconcile`,
+    cases and outcomes the session's library committed but an unfinished recording never received are
+    added (see `app.log_reconcile`). Raises LogError for a file that is not MCAP or is being written."""
     t0 = time.perf_counter()
     path = Path(path)
     if not path.is_file():
@@ -287,39 +381,49 @@ def recover(path: str | os.PathLike, out: str | os.PathLike | None = None,
         return _recover(path, out, reconcile, t0)
 
 
+def copy_path(path: Path) -> Path:
+    """Where a recovered copy goes when the original is kept: `<name>.recovered.mcap` (then -2, -3...)."""
+    base = path.with_name(path.stem + RECOVERED_SUFFIX + path.suffix)
+    n, candidate = 1, base
+    while candidate.exists():
+        n += 1
+        candidate = base.with_name(f"{path.stem}{RECOVERED_SUFFIX}-{n}{path.suffix}")
+    return candidate
+
+
 def _recover(path: Path, out, reconcile: bool, t0: float) -> RecoveryReport:
     from app.log_reconcile import library_events
 
     found = read_log(path)
-    target = Path(out) if out is not None else path
-    tmp = target.with_name(target.name + ".recovering")
-    report = RecoveryReport(path, False, problems=list(found.problems),
-                            discarded_bytes=found.size - found.good_bytes)
+    report = RecoveryReport(path, False, problems=list(found.problems), discarded_bytes=found.discarded_bytes,
+                            missing=found.missing(), damaged=found.damaged)
+    if out is None and found.finished and not found.problems:
+        report.recovered = report.nothing_to_do = True
+        report.out = path
+        return report
     extra: list = []
     if reconcile and not found.finished:
         try:
             extra, report.reconciled = library_events(found)
         except Exception as e:  # an unreadable library must not stop the log's own recovery
             report.problems.append(f"{path}: library not reconciled: {e}")
+    in_place = out is None and not report.missing and not report.damaged
+    target = Path(out) if out is not None else (path if in_place else copy_path(path))
+    tmp = target.with_name(target.name + ".recovering")
     try:
         with open(tmp, "wb") as f:
             rewrite(found, f, extra)
             f.flush()
             os.fsync(f.fileno())
-        with open(tmp, "rb") as f:
-            reader = make_reader(f)
-            stats = reader.get_summary().statistics
-            count = sum(1 for _ in reader.iter_messages(log_time_order=False))
-        expected = len(found.messages) + len(extra)
-        if count != expected or stats.message_count != count:
-            raise LogError(f"{tmp}: read back {count} of {expected} messages")
+        _check_copy(tmp, len(found.messages) + len(extra), len(found.attachments), len(found.metadata))
         os.replace(tmp, target)
+        _fsync_dir(target.parent)
     except Exception as e:
         tmp.unlink(missing_ok=True)
         report.problems.append(f"{path}: rewriting failed, original kept: {e}")
         report.seconds = time.perf_counter() - t0
         return report
-    report.recovered = True
+    report.recovered, report.out, report.replaced = True, target, target == path
     report.messages = len(found.messages)
     report.from_library = len(extra)
     report.attachments = len(found.attachments)
@@ -330,15 +434,46 @@ def _recover(path: Path, out, reconcile: bool, t0: float) -> RecoveryReport:
     return report
 
 
+def _check_copy(path: Path, messages: int, attachments: int, metadata: int) -> None:
+    """The copy reads back, with mcap's stock reader, holding everything written into it."""
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        stats = reader.get_summary().statistics
+        count = sum(1 for _ in reader.iter_messages(log_time_order=False))
+    got = (count, stats.message_count, stats.attachment_count, stats.metadata_count)
+    if got != (messages, messages, attachments, metadata):
+        raise LogError(f"{path}: read back {count} messages, {stats.attachment_count} attachments and "
+                       f"{stats.metadata_count} metadata records of {messages}, {attachments} and {metadata}")
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename durable (POSIX: the directory entry is data of the folder)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _recovered_before(path: Path) -> bool:
+    """A copy of `path` was kept beside it by an earlier recovery (the original was damaged)."""
+    return any(path.parent.glob(f"{path.stem}{RECOVERED_SUFFIX}*{path.suffix}"))
+
+
 def recover_unfinished(logs_dir: str | os.PathLike) -> list[RecoveryReport]:
-    """Recover, in place, every unfinished `*.mcap` in `logs_dir` that no live recorder holds.
-    Files that cannot be recovered (empty, not MCAP) are reported and left as they are."""
+    """Recover every unfinished `*.mcap` in `logs_dir` that no live recorder holds and no earlier recovery
+    kept a copy of. Files that cannot be recovered (empty, not MCAP) are reported and left as they are."""
     reports = []
     d = Path(logs_dir)
     if not d.is_dir():
         return reports
     for p in sorted(d.glob("*.mcap")):
-        if is_finished(p):
+        if is_finished(p) or _recovered_before(p):
             continue
         try:
             reports.append(recover(p))

@@ -364,7 +364,9 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     snapshot = library_snapshot(learner.library)
     if snapshot is not None:
         attachments.append(Attachment(LIBRARY_ATTACHMENT, snapshot, "application/json"))
-    recorder = start_recording(logs_dir, session_id, metadata={"learner": learner_metadata(learner)},
+    # the session's id names the recording too: its cases carry it (provenance), so recovery can tell them
+    recorder = start_recording(logs_dir, session_id or session.session_id,
+                               metadata={"learner": learner_metadata(learner)},
                                attachments=attachments, recover=recover, shutdown_handlers=False)
     urdf = URDF_PATH.read_bytes()
     recorder.record("/robot_description", robot_description(urdf))

@@ -83,10 +83,11 @@ def test_a_corrupted_chunk_is_skipped_and_named(finished_log, tmp_path):
     bad = tmp_path / "flipped.mcap"
     bad.write_bytes(bytes(data))
     got = read_log(bad)
-    assert any("chunk skipped" in p for p in got.problems)
-    assert 0 < len(got.messages) < len(full.messages)
-    report = recover(bad)
-    assert report.recovered and is_finished(bad)
+    assert any(f"byte {second.chunk_start_offset} of" in p and "chunk" in p for p in got.problems)
+    assert len(got.messages) == len(full.messages) - 32  # the second case and its 30 states and metrics
+    report = recover(bad)  # the index promises more than the copy can hold: both kept
+    assert report.recovered and not report.replaced and is_finished(report.out)
+    assert bad.read_bytes() == bytes(data)
 
 
 def test_garbage_after_a_valid_prefix(finished_log, tmp_path):
@@ -113,16 +114,19 @@ def test_recover_to_another_file_keeps_the_original(finished_log, tmp_path):
 
 
 def test_a_lost_first_chunk_keeps_the_later_messages(finished_log, tmp_path):
-    """The first chunk carries the channel definitions; they are restored from the topic table."""
+    """The first chunk carries the channel definitions; in an unfinished file (no summary repeats them)
+    they are restored from the topic table."""
     data = bytearray(finished_log.read_bytes())
     with open(finished_log, "rb") as f:
-        first = make_reader(f).get_summary().chunk_indexes[0]
+        chunks = make_reader(f).get_summary().chunk_indexes
+    first, last = chunks[0], chunks[-1]
     data[first.chunk_start_offset + first.chunk_length - 10] ^= 0xFF
     bad = tmp_path / "first.mcap"
-    bad.write_bytes(bytes(data))
+    bad.write_bytes(bytes(data[:last.chunk_start_offset + last.chunk_length]))  # killed after its last chunk
     got = read_log(bad)
-    assert any("chunk skipped" in p for p in got.problems)
+    assert any(f"byte {first.chunk_start_offset} of" in p for p in got.problems)
     assert any("restored from the topic table" in p for p in got.problems)
     cases = [m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})]
     assert cases == [2, 3, 4, 5]  # only the first chunk's case is gone
-    assert recover(bad).recovered and is_finished(bad)
+    report = recover(bad)  # a damaged chunk: the copy goes beside the original
+    assert report.recovered and not report.replaced and is_finished(report.out)
