@@ -6,9 +6,12 @@ version, learner settings).
 
 Crash safety, as measured in the project's MCAP notes: mcap's writer keeps a whole chunk in memory, so a
 killed process would lose everything since the last chunk. One writer thread therefore flushes (closes
-the chunk and writes it) at least once a second, and right after every event that changes the case
-library; `record()` of such an event returns only once it is on disk (in the OS cache, so it survives the
-process, not a power cut). `close()` finishes the file (summary, indexes, footer); it runs at exit and on
+the chunk and hands it to the OS) every `FLUSH_INTERVAL_S`, half the one second a kill may cost, so a
+late wake-up of the thread under load still keeps the promise; and right after every event that changes
+the case library (`is_library_event`), which it also fsyncs: `record()` of such an event returns only
+once it is on disk, so it survives a power cut as the SQLite library (WAL, synchronous=FULL) does. The
+streams between those events survive a crash of the process, and a power cut as far as the OS had
+written them. `close()` finishes the file (summary, indexes, footer); it runs at exit and on
 SIGTERM/SIGINT. While a file is being written it holds an exclusive `flock`, so the recovery of unfinished
 logs at start (`app.log_reader.recover_unfinished`) never touches a live recording.
 """
@@ -44,11 +47,17 @@ except ImportError:  # pragma: no cover - not POSIX
 
 log = logging.getLogger(__name__)
 
-FLUSH_INTERVAL_S = 1.0
+FLUSH_INTERVAL_S = 0.5
 CHUNK_SIZE = 1024 * 1024
 LIBRARY_EVENT_WAIT_S = 5.0  # a library-changing record() waits at most this long for the disk
 _STOP = object()
-LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revised")
+LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revised")  # read back from SQLite
+
+
+def is_library_event(name: str, payload: dict) -> bool:
+    """Does this message record a change of the case library (flushed and fsynced at once)? The topics
+    so marked in `app.recorder_topics`, and the session's library actions (clear, new, open)."""
+    return topic(name).library_changing or (name == "/session/event" and payload.get("event") == "library")
 
 
 @dataclass(frozen=True)
@@ -146,10 +155,9 @@ class Recorder:
 
     def record(self, name: str, payload: dict, publish_time_ns: int | None = None) -> bool:
         """Log `payload` on topic `name`. Returns False (and drops it) once the recorder is closed or failed.
-        A library-changing topic returns once the message is flushed to the file."""
-        t = topic(name)
+        A library event (`is_library_event`) returns once it is on disk (flushed and fsynced)."""
         data = encode(payload)
-        done = threading.Event() if t.library_changing else None
+        done = threading.Event() if is_library_event(name, payload) else None
         with self._lock:  # one lock: log times are increasing in queue order, hence in file order
             if self._closed or self.error is not None:
                 return False
@@ -164,7 +172,7 @@ class Recorder:
         return True
 
     def sync(self, timeout: float = LIBRARY_EVENT_WAIT_S) -> bool:
-        """Return once everything recorded so far is flushed to the file (False: not within `timeout`)."""
+        """Return once everything recorded so far is on disk (False: not within `timeout`)."""
         done = threading.Event()
         with self._lock:
             if self.error is not None or not self._thread.is_alive():
@@ -216,7 +224,7 @@ class Recorder:
                 if item is _STOP:
                     break
                 if item is not None and item[0] == "sync":
-                    self._flush()
+                    self._flush(durable=True)
                     last_flush, pending = time.monotonic(), False
                     item[1].set()
                     continue
@@ -227,7 +235,7 @@ class Recorder:
                     else:
                         self._write_message(*item[:4])
                         if item[4] is not None:
-                            self._flush()
+                            self._flush(durable=True)
                             last_flush, pending = time.monotonic(), False
                             item[4].set()
                 if pending and time.monotonic() - last_flush >= self.flush_interval_s:
@@ -254,8 +262,11 @@ class Recorder:
             elif isinstance(item, tuple) and len(item) == 5 and item[4] is not None:
                 item[4].set()
 
-    def _flush(self) -> None:
+    def _flush(self, durable: bool = False) -> None:
+        """Hand the open chunk to the OS; `durable`: and to the disk (fsync)."""
         self._writer.flush()
+        if durable:
+            os.fsync(self._file.fileno())
         self.flushes += 1
 
     def _channel(self, name: str) -> int:

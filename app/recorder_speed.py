@@ -4,8 +4,9 @@
 - the whole CPU cost (caller and writer thread) of a worst-case session stream per 30 Hz frame, as a
   share of the frame period, and the real workstation's CPU with and without recording while Darwin
   plays: the recording overhead on the app (target < 5 %);
-- what kill -9 loses: a real subprocess records the stream, is killed at a random moment, the file is
-  recovered, and the loss is the time between the last message it recorded and the last one recovered;
+- what kill -9 loses: a real subprocess records the stream and library events of every kind, is killed at
+  a random moment, the file is recovered, and the loss is the time between the last message it recorded
+  and the last one recovered, and any library event whose record() had returned;
 - recovery speed and the file size per session hour.
 The app includes `section` among its bench sections (bench cannot import the app).
 """
@@ -107,8 +108,9 @@ def section():
         lost = sorted(r["lost_s"] for r in runs)
         out += [Measurement(sec, f"kill -9: time lost, median of {KILL_RUNS} kills", statistics.median(lost) * 1e3,
                             "ms", target="<= 1000 ms", note=f"worst {lost[-1] * 1e3:.0f} ms; "
-                            f"{sum(r['lost_messages'] for r in runs)} of {sum(r['sent'] for r in runs)} messages, "
-                            f"{sum(r['cases_lost'] for r in runs)} of {sum(r['cases'] for r in runs)} cases lost"),
+                            f"{sum(r['lost_messages'] for r in runs)} of {sum(r['sent'] for r in runs)} stream "
+                            f"messages, {sum(r['events_lost'] for r in runs)} of {sum(r['events'] for r in runs)} "
+                            "library events (cases, revisions, trials, fits, specs, clears) lost"),
                 Measurement(sec, "kill -9: recovery of the killed file", statistics.median(
                     r["recover_s"] for r in runs) * 1e3, "ms")]
 
@@ -128,19 +130,33 @@ def section():
     return out
 
 
+def library_event(n: int) -> tuple[str, dict]:
+    """The n-th library event of the kill -9 child, every kind in turn, each carrying `n`."""
+    kinds = [("/learner/case_added", {**CASE, "case_id": n}),
+             ("/learner/case_revised", {"case_id": n, "outcome": {"score": 100.0, "killed": 1, "success": False}}),
+             ("/learner/trial", {"trial_id": n, "state_xml": STATE_XML, "touch_xml": "<touch/>",
+                                 "provenance": {"source": "robot"}, "outcome": {"score": 0.0}}),
+             ("/learner/weights", {"weights": {"level": 0.5, "pigs": 1.5}, "n_cases": n}),
+             ("/learner/spec", {"xml": "<taskSpec/>", "sha256": "0" * 64, "re_encoded": n}),
+             ("/session/event", {"event": "library", "details": {"action": "clear"}})]
+    name, payload = kinds[(n - 1) % len(kinds)]
+    return name, {**payload, "bench_n": n}
+
+
 CHILD = """
 import sys
 from app.recorder import Recorder
-from app.recorder_speed import CASE, _frame
+from app.recorder_speed import _frame, library_event
 from app.recorder_tf import RobotTransforms
 rec = Recorder(sys.argv[1], session_id="killed")
 tr = RobotTransforms()
-i = 0
+i = n = 0
 while True:
     _frame(rec, tr, i)
-    if i % 45 == 0:
-        rec.record("/learner/case_added", {**CASE, "case_id": i // 45 + 1})
-    sys.stdout.write(f"{i} {rec.now_ns()} {i // 45 + 1}\\n")
+    if i % 15 == 0:
+        n += 1
+        rec.record(*library_event(n))
+    sys.stdout.write(f"{i} {rec.now_ns()} {n}\\n")
     sys.stdout.flush()
     i += 1
     t = (i / 30.0) - (rec.now_ns() - rec._t0_wall) / 1e9
@@ -150,8 +166,11 @@ while True:
 
 
 def kill9_loss(path: Path, seed: int | None = None) -> dict:
-    """Run a recording subprocess at the app's rates, kill -9 it 2-4 s in, recover, measure the loss."""
+    """Run a recording subprocess at the app's rates (a library event of every kind in turn, two a
+    second), kill -9 it 2-4 s in, recover, measure the loss: stream time, and library events whose
+    record() had returned."""
     from app.log_reader import read_log, recover
+    from app.recorder import is_library_event
 
     frames = random.Random(seed).randint(60, 120)
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path)], stdout=subprocess.PIPE, text=True)
@@ -164,17 +183,18 @@ def kill9_loss(path: Path, seed: int | None = None) -> dict:
     for line in proc.stdout:  # anything it managed to say before it died
         last = line.split()
     proc.wait()
-    sent_frames, sent_t, cases = int(last[0]) + 1, int(last[1]), int(last[2])
+    sent_frames, sent_t, events = int(last[0]) + 1, int(last[1]), int(last[2])
     t0 = time.perf_counter()
     report = recover(path)
     recover_s = time.perf_counter() - t0
     got = read_log(path)
-    recovered_t = got.messages[-1].log_time if got.messages else 0
-    recorded_cases = {m.payload["case_id"] for m in got.log_messages({"/learner/case_added"})}
-    sent_messages = sent_frames * 2 + -(-sent_frames // STATE_EVERY) + 2 * cases  # tf+joints, states, case+metrics
-    return {"lost_s": max(0.0, (sent_t - recovered_t) / 1e9), "sent": sent_messages,
-            "lost_messages": max(0, sent_messages - len(got.messages)), "cases": cases,
-            "cases_lost": len(set(range(1, cases + 1)) - recorded_cases), "recover_s": recover_s,
+    recovered_t = max((m.log_time for m in got.messages), default=0)
+    recorded = {m.payload.get("bench_n") for m in got.log_messages() if is_library_event(m.topic, m.payload)}
+    streamed = sent_frames * 2 + -(-sent_frames // STATE_EVERY)  # joint states and /tf, state packets
+    in_file = sum(1 for m in got.log_messages({"/robot/joint_states", "/tf", "/tablet/state"}))
+    return {"lost_s": max(0.0, (sent_t - recovered_t) / 1e9), "sent": streamed,
+            "lost_messages": max(0, streamed - in_file), "events": events,
+            "events_lost": len(set(range(1, events + 1)) - recorded), "recover_s": recover_s,
             "recovered": report.recovered}
 
 

@@ -137,22 +137,43 @@ def test_foxglove_types_use_foxglove_names():
     assert all("." not in n.strip("/") for n in TOPICS)  # Foxglove message paths use dots for fields
 
 
-def test_library_event_is_on_disk_when_record_returns(tmp_path):
+# every message that records a change of the case library, named here (not read from the topic table)
+LIBRARY_EVENTS = [("/learner/case_added", None), ("/learner/case_revised", None), ("/learner/trial", None),
+                  ("/learner/weights", None), ("/learner/spec", None),
+                  ("/session/event", {"event": "library", "details": {"action": "clear", "path": "", "result": ""}})]
+
+
+@pytest.mark.parametrize("name,payload", LIBRARY_EVENTS, ids=[n + (" clear" if p else "") for n, p in LIBRARY_EVENTS])
+def test_library_event_is_on_disk_when_record_returns(tmp_path, monkeypatch, name, payload):
+    import os
+
     path = tmp_path / "live.mcap"
     rec = Recorder(path, session_id="live", flush_interval_s=3600)  # no timed flush in this test
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd))[1])  # the disk's edge
     try:
         for i in range(20):
             rec.record("/tablet/state", {"seq": i, "xml": STATE})
         before = read_log(path)
         assert not before.messages  # still in the open chunk
-        rec.record("/learner/case_added", example_payloads()["/learner/case_added"])
+        rec.record(name, payload or example_payloads()[name])
+        assert rec._file.fileno() in synced  # handed to the disk, not only to the OS: a power cut keeps it
         live = read_log(path)  # read while the recorder is still running: no footer yet
         assert not live.finished
         topics = [m.topic for m in live.log_messages()]
-        assert topics.count("/tablet/state") == 20 and "/learner/case_added" in topics
+        assert topics.count("/tablet/state") == 20 and name in topics
     finally:
         rec.close()
     assert read_log(path).finished
+
+
+def test_other_events_wait_for_the_timed_flush(tmp_path):
+    path = tmp_path / "live.mcap"
+    with Recorder(path, session_id="live", flush_interval_s=3600) as rec:
+        rec.record("/session/event", {"event": "turn", "details": {}})
+        rec.record("/learner/retrieval", example_payloads()["/learner/retrieval"])
+        assert read_log(path).messages == []  # the chunk is still open: no flush for these
 
 
 def test_stream_is_flushed_without_further_events(tmp_path):
