@@ -49,7 +49,7 @@ log = logging.getLogger(__name__)
 
 FLUSH_INTERVAL_S = 0.5
 CHUNK_SIZE = 1024 * 1024
-LIBRARY_EVENT_WAIT_S = 5.0  # a library-changing record() waits at most this long for the disk
+SLOW_DISK_S = 5.0  # a library event not on disk after this long is worth a warning (and still waited for)
 _STOP = object()
 LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revised")  # read back from SQLite
 
@@ -167,18 +167,30 @@ class Recorder:
             self._queue.put((name, log_time, publish_time_ns or log_time, data, None if metrics else done))
             if metrics is not None:
                 self._queue.put(("/learner/metrics", log_time, log_time, encode(metrics), done))
-        if done is not None and not done.wait(LIBRARY_EVENT_WAIT_S):
-            log.warning("recorder: %s not on disk after %.0f s", name, LIBRARY_EVENT_WAIT_S)
+        if done is not None:
+            self._wait_for_disk(done, name)
         return True
 
-    def sync(self, timeout: float = LIBRARY_EVENT_WAIT_S) -> bool:
-        """Return once everything recorded so far is on disk (False: not within `timeout`)."""
+    def sync(self) -> bool:
+        """Return once everything recorded so far is on disk (False: the writer has stopped or failed)."""
         done = threading.Event()
         with self._lock:
             if self.error is not None or not self._thread.is_alive():
                 return False
             self._queue.put(("sync", done))
-        return done.wait(timeout)
+        self._wait_for_disk(done, "everything recorded")
+        return self.error is None
+
+    def _wait_for_disk(self, done: threading.Event, what: str) -> None:
+        """Wait until the writer has `what` on disk, however slow the disk is, but not beyond the writer's
+        life (it wakes every waiter when it stops or fails); say so when it takes long."""
+        waited = 0.0
+        while not done.wait(1.0):
+            waited += 1.0
+            if not self._thread.is_alive():
+                return
+            if waited == SLOW_DISK_S:
+                log.warning("recorder: %s not on disk after %.0f s; still waiting", what, waited)
 
     def attach(self, attachment: Attachment) -> None:
         """Add an attachment now (written at once, outside chunks)."""
@@ -388,12 +400,25 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
         "library": str(learner.library.path), "cases": learner.library.count(None)}})
     placement = (room.robot_rotation, room.robot_position) if room is not None else None
     stream = RobotStream(recorder, RobotTransforms(torso_in_world=placement) if placement else None)
-    # the session announced its first mode before anyone listened: record where it stands now
+    # the session announced its first mode, and settled the shots a stop left in flight, before anyone
+    # listened: record where it stands now
     mode = {"mode": session.mode, "level": session.level_name, "level_index": session.level_index,
             "strategy": learner.strategy, "k": learner.k}
-    attach_recorder(session, recorder, stream, first_events=[("/session/mode", mode)])
+    attach_recorder(session, recorder, stream, first_events=[("/session/mode", mode)] + _in_flight_events(session))
     recorder.before_close.append(lambda: _complete_from_library(recorder))
     return recorder
+
+
+def _in_flight_events(session) -> list[tuple[str, dict]]:
+    """What the session's start did with the shots an earlier stop left in flight (`app.inflight`)."""
+    events = []
+    for settled in getattr(session, "in_flight", []):
+        events.append(("/session/event", {"event": "in_flight", "details": {
+            "case_id": settled.case_id, "replayed": settled.result_xml is not None, "why": settled.why}}))
+        if settled.result_xml is not None:
+            events.append(("/learner/case_revised", {"case_id": settled.case_id, "outcome": {"score": None},
+                                                     "result_xml": settled.result_xml, "replayed": True}))
+    return events
 
 
 def _complete_from_library(recorder: Recorder) -> None:

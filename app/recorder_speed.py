@@ -153,7 +153,7 @@ tr = RobotTransforms()
 i = n = 0
 while True:
     _frame(rec, tr, i)
-    if i % 15 == 0:
+    if i % 60 == 0:  # a library event every 2 s: the 0.5 s timer bounds the loss between them
         n += 1
         rec.record(*library_event(n))
     sys.stdout.write(f"{i} {rec.now_ns()} {n}\\n")
@@ -166,13 +166,13 @@ while True:
 
 
 def kill9_loss(path: Path, seed: int | None = None) -> dict:
-    """Run a recording subprocess at the app's rates (a library event of every kind in turn, two a
-    second), kill -9 it 2-4 s in, recover, measure the loss: stream time, and library events whose
-    record() had returned."""
+    """Run a recording subprocess at the app's rates (a library event of every kind in turn, one every
+    2 s), kill -9 it 3-8 s in, recover, measure the loss: stream time, and library events whose record()
+    had returned."""
     from app.log_reader import read_log, recover
     from app.recorder import is_library_event
 
-    frames = random.Random(seed).randint(60, 120)
+    frames = random.Random(seed).randint(90, 240)
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path)], stdout=subprocess.PIPE, text=True)
     last = None
     for line in proc.stdout:

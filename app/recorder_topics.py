@@ -107,7 +107,9 @@ _TOPICS = [
         ["case_id", "library_size", "state_xml", "touch_xml", "provenance"]),
         True, "a case committed: both packets, provenance, its encoded problem and solution"),
     Topic("/learner/case_revised", _own("CaseRevised", "The outcome of a case's shot, stored with the case.", {
-        "case_id": _INT, "outcome": _OUTCOME, "result_xml": _XML, "recovered": _RECOVERED},
+        "case_id": _INT, "outcome": _OUTCOME, "result_xml": _XML, "recovered": _RECOVERED,
+        "replayed": {"type": "boolean", "description": "true: the shot was in flight at a stop, and its "
+                                                       "outcome replayed from its stored packets at the next start"}},
         ["case_id", "outcome"]),
         True, "a case's outcome filled in when its shot resolved"),
     Topic("/learner/trial", _own("Trial", "One of Darwin's attempts, stored beside the demonstrations.", {
@@ -120,11 +122,16 @@ _TOPICS = [
     Topic("/learner/retrieval", _own("Retrieval", "A retrieval: the query, the k cases found and why.", {
         "strategy": _STR, "k": _INT, "state_xml": _XML, "query": _VALUES, "case_ids": _list(_INT),
         "distances": _list(_NUM), "weights": {"type": "object"}, "confidence": _NUM,
-        "solution": _VALUES}, ["strategy", "case_ids", "distances"]),
+        "solution": _VALUES, "seed": {"type": ["integer", "null"], "description": "what broke ties"},
+        "fit": {"type": "integer", "description": "the number of the fit that answered"}},
+        ["strategy", "case_ids", "distances"]),
         False, "the state (replay re-runs it), retrieved ids, distances, weights, confidence, solution"),
     Topic("/learner/weights", _own("Weights", "Retrieval weights after a fit.", {
         "weights": {"type": "object", "description": "feature name -> weight"},
-        "n_cases": _INT, "method": _STR}, ["weights"]),
+        "n_cases": {"type": "integer", "description": "the first n demonstrations the fit saw"},
+        "n_trials": {"type": "integer", "description": "the first n trials the fit saw"},
+        "fit": {"type": "integer", "description": "fits of this retriever so far, this one included"},
+        "method": _STR}, ["weights"]),
         True, "the learned retrieval weights after every fit (plot `.weights.<feature>`)"),
     Topic("/learner/spec", _own("FeatureSpec", "The feature spec applied to the library.", {
         "xml": {"type": "string"}, "sha256": _STR, "task": _STR, "re_encoded": _INT},

@@ -6,13 +6,17 @@ when the session opened a library that already had cases), the learner settings 
 then every spec applied, strategy change, committed case (both raw packets and provenance), revision,
 trial, retrieval, weight fit and library clear. Replay feeds them, in order, through the same
 `learner.core.Learner` into a fresh library, so case ids, encodings and outcomes come out the same. It
-checks as it goes: each case's id and encoding against the recorded ones, each retrieval's case ids,
-and each recorded weight fit against a fit of the replayed learner. `verify()` compares the result with
-a library file case by case.
+checks as it goes: each case's id and encoding against the recorded ones, each retrieval's case ids and
+distances, and each recorded weight fit against a fit of the replayed learner. `verify()` compares the
+result with a library file case by case.
 
-A fit draws random samples; when the session ran a fit concurrently with a retrieval, the draws may
-interleave differently from the replay's sequential order, and a refit can then differ slightly from
-the recorded one: replay reports it as a mismatch rather than hiding it.
+What makes that exact: a retrieval records the seed that broke its ties and the number of the fit that
+answered it; a fit records how many demonstrations and trials it saw (the first n: cases are only ever
+appended). The session ran its fits beside its retrievals, so the recording may list a fit before a
+retrieval that still used the model before it, or after one that already used it; replay makes each
+fit when the next retrieval needs it (`_Fits`), on the cases it saw. Only the outcomes a fit read are
+not recorded with it: a revision that landed while a `reuse-outcome` fit ran makes that refit differ,
+and replay reports it.
 """
 from __future__ import annotations
 
@@ -171,14 +175,72 @@ def replay(recording, library_path: str | os.PathLike = ":memory:") -> ReplayRes
         library.close()
         raise ReplayError(f"{recording.path}: cannot rebuild the learner: {e}") from e
     result = ReplayResult(learner, start_cases=start)
-    for m in recording.log_messages(REPLAYED_TOPICS):
-        where = f"{recording.path}: {m.topic} #{m.sequence}"
-        try:
-            _apply(result, m.topic, m.payload, ids, where)
-        except (SpecError, ValueError, KeyError, TypeError) as e:
-            library.close()
-            raise ReplayError(f"{where}: {e}") from e
+    messages = [(f"{recording.path}: {m.topic} #{m.sequence}", m.topic, m.payload)
+                for m in recording.log_messages(REPLAYED_TOPICS)]
+    fits = _Fits(result, messages)
+    where = str(recording.path)
+    try:
+        for i, (where, topic, p) in enumerate(messages):
+            if i in fits.made:
+                continue
+            if topic == "/learner/weights" and "fit" in p:
+                fits.pending.append(i)  # made when a retrieval needs it, or before the next boundary
+                continue
+            if fits.boundary(topic, p):
+                fits.make_pending()
+            if topic == "/learner/retrieval" and "fit" in p:
+                fits.through(p["fit"], i)
+            _apply(result, topic, p, ids, where)
+        fits.make_pending()
+    except (SpecError, ValueError, KeyError, TypeError) as e:
+        library.close()
+        raise ReplayError(f"{where}: {e}") from e
     return result
+
+
+class _Fits:
+    """The recorded fits, made again in the order the session made them (see the module doc)."""
+
+    def __init__(self, result: ReplayResult, messages: list):
+        self.result, self.messages = result, messages
+        self.pending: list[int] = []  # weights messages met, not yet made
+        self.made: set[int] = set()   # weights messages made ahead of their place
+
+    def boundary(self, topic: str, p: dict) -> bool:
+        """Does this message start another retriever or library (after which older fits cannot wait)?"""
+        learner = self.result.learner
+        if topic == "/learner/spec":
+            return True
+        if topic == "/session/mode":
+            return (p.get("strategy") or learner.strategy, p.get("k") or learner.k) != (learner.strategy, learner.k)
+        return topic == "/session/event" and p.get("event") == CLEAR_EVENT[0]
+
+    def make_pending(self) -> None:
+        while self.pending:
+            self._make(self.pending.pop(0))
+
+    def through(self, number: int, at: int) -> None:
+        """Make the recorded fits up to fit `number`: those met, then those further on (up to a boundary)."""
+        retriever = self.result.learner.retriever
+        while retriever.fits < number and self.pending:
+            self._make(self.pending.pop(0))
+        for j in range(at + 1, len(self.messages)):
+            if retriever.fits >= number:
+                return
+            _, topic, p = self.messages[j]
+            if self.boundary(topic, p):
+                return
+            if topic == "/learner/weights" and "fit" in p and j not in self.made:
+                self.made.add(j)
+                self._make(j)
+
+    def _make(self, j: int) -> None:
+        where, _, p = self.messages[j]
+        fit = self.result.learner.fit(p.get("n_cases"), p.get("n_trials"))
+        self.result.fits += 1
+        if fit.number != p["fit"]:
+            self.result.mismatches.append(f"{where}: replayed fit {fit.number}, recorded fit {p['fit']}")
+        _check_weights(self.result, fit.weights, p["weights"], where)
 
 
 def _load_start_cases(recording, library: CaseLibrary, spec, ids: dict) -> int:
@@ -226,12 +288,18 @@ def _apply(result: ReplayResult, topic: str, p: dict, ids: dict, where: str) -> 
             ids[p["trial_id"]] = cid
             _check_id(result, cid, p["trial_id"], where)
     elif topic == "/learner/retrieval" and p.get("state_xml"):
-        r = learner.retrieve(p["state_xml"], p.get("k"))
+        r = learner.retrieve(p["state_xml"], p.get("k"), seed=p.get("seed"))
         result.retrievals += 1
         recorded = [ids.get(i, i) for i in p["case_ids"]]
         if list(r.case_ids) != recorded:
             result.mismatches.append(f"{where}: retrieves {list(r.case_ids)}, recorded {recorded}")
-    elif topic == "/learner/weights":
+        elif not _close(r.distances, p["distances"]):
+            result.mismatches.append(f"{where}: distances {list(r.distances)}, recorded {p['distances']}")
+        elif p.get("confidence") is not None and not _close([r.confidence], [p["confidence"]]):
+            result.mismatches.append(f"{where}: confidence {r.confidence}, recorded {p['confidence']}")
+        if "fit" in p and r.fit != p["fit"]:
+            result.mismatches.append(f"{where}: answered by fit {r.fit}, recorded fit {p['fit']}")
+    elif topic == "/learner/weights":  # a recording whose fits do not say what they saw: fit now
         learner.fit()
         result.fits += 1
         _check_weights(result, learner.weights, p["weights"], where)
@@ -244,6 +312,13 @@ def _apply(result: ReplayResult, topic: str, p: dict, ids: dict, where: str) -> 
         elif action in SWITCH_ACTIONS:  # the cases that follow went to another library file
             result.mismatches.append(f"{where}: the session switched to library "
                                      f"{(p.get('details') or {}).get('path')!r} ({action}); replay keeps one library")
+
+
+def _close(got, recorded) -> bool:
+    """Equal distances (a null was a non-finite distance; JSON holds no NaN)."""
+    return len(got) == len(recorded) and all(
+        (r is None and not math.isfinite(g)) or (r is not None and math.isclose(g, r, rel_tol=0, abs_tol=WEIGHT_TOLERANCE))
+        for g, r in zip(got, recorded))
 
 
 def _check_id(result: ReplayResult, got: int, recorded: int, where: str) -> None:

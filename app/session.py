@@ -24,8 +24,9 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
   `/learner/case_revised` (case_id, outcome), `/learner/trial` (trial_id, state_xml, touch_xml,
   provenance, outcome, retrieved, strategy, level, score_gained, log_score),
   `/learner/retrieval` (strategy, k, state_xml: the query packet, case_ids, distances, weights, confidence,
-  solution), outcomes as `app.replay.outcome_dict` (score, killed, success, log_score),
-  `/learner/weights` (weights, n_cases, method), `/learner/spec` (xml, sha256, task, re_encoded)
+  solution, seed: what broke ties, fit: the number of the fit that answered), outcomes as
+  `app.replay.outcome_dict` (score, killed, success, log_score), `/learner/weights` (weights, n_cases,
+  n_trials: what the fit saw, fit: its number, method), `/learner/spec` (xml, sha256, task, re_encoded)
 - `/session/mode` (mode, level, level_index, strategy, k): mode, level or learner setting changed
 - `/session/event` (event, details): `turn` (Darwin's starts), `touch_down` (his finger on the screen),
   `interrupted` (phase), `help` (why he asks), `level_over` (won, score), `library` (action, path,
@@ -38,14 +39,16 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import secrets
 import math
+import random
+import secrets
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from app.events import EventBus
+from app.inflight import settle
 from app.motion import MotionPlayer
 from app.replay import outcome_dict
 from app.scene import FrameView, GameView
@@ -144,10 +147,14 @@ class Session:
         self._turn_started: float | None = None
         self._darwin_turn_at: float | None = None   # session time his next turn is due
         self._last_joint_pub = 0.0
+        self._tie_seeds = random.Random(learner.seed)  # one seed per retrieval, recorded with it (replay)
         self.first_motion_latency: float | None = None
         self.commit_latency: float | None = None
         self.history.library_size.append((0.0, learner.library.count("demonstration")))
         self.load_level(0)
+        self.in_flight = settle(learner, self.levels, self.session_id)  # shots a stop left without outcome
+        for settled in self.in_flight:
+            self.note("learner", settled.describe())
 
     # ---- observers ----------------------------------------------------------------------------
     def subscribe(self, callback):
@@ -346,9 +353,10 @@ class Session:
             turn = self._turn_started
 
             screen, rest = self.tablet.screen, self.body.rest_pose()
+            seed = self._tie_seeds.getrandbits(63)
 
             def job():
-                proposal = self.learner.propose(state_xml)
+                proposal = self.learner.propose(state_xml, seed=seed)
                 everyone = self.learner.retrieve(state_xml, k=max(1, self.learner.library.count("demonstration")))
                 start_px, end_px = screen.drag_for_launch(*solution_launch(proposal.solution))
                 plan = self.body.plan(start_px, end_px, rest)
@@ -374,7 +382,7 @@ class Session:
             "strategy": self.learner.strategy, "k": self.learner.k, "state_xml": state_xml,
             "case_ids": [int(i) for i in r.case_ids],
             "distances": [float(d) for d in r.distances], "weights": {k: float(v) for k, v in r.weights.items()},
-            "confidence": float(r.confidence), "solution": dict(proposal.solution)})
+            "confidence": float(r.confidence), "solution": dict(proposal.solution), "seed": r.seed, "fit": r.fit})
         if self.settings.ask_for_help and r.confidence > self.settings.help_threshold:
             self.phase = "teacher"
             return self._ask_for_help(f"predicted error {r.confidence:.2f} > {self.settings.help_threshold:.2f}")
@@ -491,12 +499,12 @@ class Session:
 
     def refit(self) -> None:
         """Learn the retrieval weights again, on the slow lane."""
-        def done(_, error, finished):
+        def done(fit, error, finished):
             if error is not None:
                 return self._error("fit", error)
             self.revision += 1
-            self.publish("/learner/weights", {"weights": {k: float(v) for k, v in self.learner.weights.items()},
-                                              "n_cases": self.learner.library.count("demonstration"),
+            self.publish("/learner/weights", {"weights": fit.weights, "n_cases": fit.n_cases,
+                                              "n_trials": fit.n_trials, "fit": fit.number,
                                               "method": self.learner.strategy})
 
         self.worker.submit(self.learner.fit, done, lane="slow")

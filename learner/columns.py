@@ -39,9 +39,9 @@ class Column:
         """Elementwise distances between self[rows] and other[other_rows] (either side may be one row)."""
         return metric(self.data(rows), other.data(other_rows), **params)
 
-    def auto_values(self):
-        """The values `Metric.auto` sees (the whole column)."""
-        return self.data(slice(0, self.n))
+    def auto_values(self, n: int | None = None):
+        """The values `Metric.auto` sees (the whole column, or its first n)."""
+        return self.data(slice(0, self.n if n is None else n))
 
 
 class NumberColumn(Column):

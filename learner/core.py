@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from learner.library import CaseLibrary, Provenance
 from learner.outcome import Outcome, OutcomeError, OutcomeReader
-from learner.retrieval import Retrieval, make_retriever
+from learner.retrieval import FitSummary, Retrieval, make_retriever
 from learner.reuse import adapt
 from learner.spec import Spec, parse_spec
 
@@ -68,10 +68,12 @@ class Learner:
             retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
             self.spec, self._outcomes, self.retriever = spec, outcomes, retriever
 
-    def fit(self) -> None:
-        """Refit the retrieval weights on the library (warm-started from the last fit)."""
+    def fit(self, n_cases: int | None = None, n_trials: int | None = None) -> FitSummary:
+        """Refit the retrieval weights on the library (warm-started from the last fit), or on its first
+        `n_cases` demonstrations and `n_trials` trials; returns what the fit saw and gave."""
         with self._fit_lock:
-            self.retriever.fit(self.library.store("demonstration"), self.library.store("trial"))
+            self.retriever.fit(self.library.store("demonstration"), self.library.store("trial"), n_cases, n_trials)
+            return self.retriever.last_fit
 
     @property
     def weights(self) -> dict:
@@ -109,14 +111,15 @@ class Learner:
     def encode_problem(self, state_xml) -> dict:
         return self.library.encode_problem(state_xml)
 
-    def retrieve(self, state_xml, k: int | None = None) -> Retrieval:
-        """The k demonstrations nearest the state, with their distances, the weights and g-hat."""
-        return self.retriever.query(self.library.encode_problem(state_xml), k)
+    def retrieve(self, state_xml, k: int | None = None, seed: int | None = None) -> Retrieval:
+        """The k demonstrations nearest the state, with their distances, the weights and g-hat; `seed`
+        breaks ties (see `Retriever.query`)."""
+        return self.retriever.query(self.library.encode_problem(state_xml), k, seed)
 
-    def propose(self, state_xml, k: int | None = None) -> Proposal:
+    def propose(self, state_xml, k: int | None = None, seed: int | None = None) -> Proposal:
         """Retrieve and reuse: the solution to perform in this state."""
         retriever = self.retriever
-        retrieval = retriever.query(self.library.encode_problem(state_xml), k)
+        retrieval = retriever.query(self.library.encode_problem(state_xml), k, seed)
         store = retriever.model_.store
         solution = adapt(retriever.spec, store, retrieval.rows, retrieval.distances,
                          list(retrieval.weights.values()))

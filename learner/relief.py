@@ -88,7 +88,7 @@ class LearnedWeightsRetriever(Retriever):
     def learn(D: np.ndarray, Y: np.ndarray, allowed: np.ndarray) -> np.ndarray:
         """Weights (K,) from feature distances D (m, c, K), solution distances Y (m, c) and the pairs allowed."""
 
-    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+    def _fit_weights(self, space, store, trials, n, previous, n_trials) -> WeightFit:
         return learned_weights(self, self.learn, space, store, n)
 
 

@@ -6,9 +6,13 @@ cases, then `query(problem, k)`.
 - `RandomRetriever`: k cases uniformly at random.
 
 A query computes each feature's metric once over the whole store (vectorised), sums them with the
-weights and selects the k smallest in linear time, breaking ties at random with the seeded generator.
+weights and selects the k smallest in linear time, breaking ties at random: with the seeded generator, or
+with a seed given for this query. The `Retrieval` carries that seed and the number of the fit it used,
+so a replay of the same query on the same cases breaks its ties the same way.
 The store is live: cases added after `fit` are retrieved at once, with the weights of the last fit.
-A fit builds a new model and swaps it in whole, so a fit in a worker thread never disturbs queries.
+A fit builds a new model and swaps it in whole, so a fit in a worker thread never disturbs queries; it
+sees the first n cases (all, unless given), counted before it starts, so a case appended meanwhile is
+never half in it, and its `FitSummary` says what it saw.
 """
 from __future__ import annotations
 
@@ -41,17 +45,29 @@ class Retrieval:
     rows: np.ndarray            # rows in the store (internal)
     agreement: float = 1.0      # 1 - mean solution distance among the k retrieved (the better signal
                                 # of doubt for discrete solutions, where g-hat is weak)
+    seed: int | None = None     # what broke the ties, when the query was given one
+    fit: int = 0                # the number of the fit whose model answered
+
+
+@dataclass(frozen=True)
+class FitSummary:
+    """What one fit saw and gave: enough for a replay to make the same fit again."""
+    number: int                 # fits of this retriever so far, this one included
+    n_cases: int                # the first n demonstrations
+    n_trials: int               # the first n trials
+    weights: dict               # feature name -> weight
 
 
 class FeatureSpace:
     """The metrics of a spec's features with their parameters resolved on a store (auto ranges)."""
 
-    def __init__(self, spec, store: CaseStore):
+    def __init__(self, spec, store: CaseStore, n: int | None = None):
+        """Parameters resolved on the store's first `n` cases (all by default)."""
         self.problem = [(f, metrics.get_metric(f.metric)) for f in spec.problem]
         self.solution = [(f, metrics.get_metric(f.metric)) for f in spec.solution]
-        self.params = {f.name: m.resolve(f.metric_params, store.problem[f.name].auto_values())
+        self.params = {f.name: m.resolve(f.metric_params, store.problem[f.name].auto_values(n))
                        for f, m in self.problem}
-        self.solution_params = {f.name: m.resolve(f.metric_params, store.solution[f.name].auto_values())
+        self.solution_params = {f.name: m.resolve(f.metric_params, store.solution[f.name].auto_values(n))
                                 for f, m in self.solution}
         w = np.array([f.weight for f, _ in self.solution], float)
         self.solution_weights = w / w.sum() if w.sum() > 0 else np.full(len(w), 1.0 / max(len(w), 1))
@@ -122,6 +138,7 @@ class _Model:
     space: FeatureSpace
     fit: WeightFit
     store: CaseStore
+    summary: FitSummary
 
 
 class Retriever(abc.ABC):
@@ -135,6 +152,7 @@ class Retriever(abc.ABC):
         self.rng = np.random.default_rng(seed)
         self.fit_rng = np.random.default_rng([seed, 1])
         self.max_anchors = max_anchors
+        self.fits = 0
         self.learner = WeightLearner([f.learned for f in spec.problem],
                                      [0.0 if f.weight is None else f.weight for f in spec.problem], seed=seed)
         self.model_: _Model | None = None
@@ -144,12 +162,22 @@ class Retriever(abc.ABC):
         model = self._model()
         return dict(zip(self.spec.problem_names, map(float, model.fit.weights)))
 
-    def fit(self, store: CaseStore, trials: CaseStore | None = None) -> "Retriever":
-        space = FeatureSpace(self.spec, store)
-        n = len(store)
+    def fit(self, store: CaseStore, trials: CaseStore | None = None, n: int | None = None,
+            n_trials: int | None = None) -> "Retriever":
+        """Fit on the first `n` cases of `store` and `n_trials` of `trials` (default: all there are now)."""
+        n = len(store) if n is None else n
+        n_trials = (len(trials) if trials is not None else 0) if n_trials is None else n_trials
+        space = FeatureSpace(self.spec, store, n)
         previous = self.model_.fit if self.model_ is not None else None
-        self.model_ = _Model(space, self._fit_weights(space, store, trials, n, previous), store)
+        fit = self._fit_weights(space, store, trials, n, previous, n_trials)
+        self.fits += 1
+        summary = FitSummary(self.fits, n, n_trials, dict(zip(self.spec.problem_names, map(float, fit.weights))))
+        self.model_ = _Model(space, fit, store, summary)
         return self
+
+    @property
+    def last_fit(self) -> FitSummary:
+        return self._model().summary
 
     def _model(self) -> _Model:
         if self.model_ is None:
@@ -185,33 +213,36 @@ class Retriever(abc.ABC):
         return (anchors, cands, *self._pair_tensors(space, store, anchors, cands))
 
     @abc.abstractmethod
-    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
-        """The weights (and calibration) of this strategy on the store's first n cases."""
+    def _fit_weights(self, space, store, trials, n, previous, n_trials) -> WeightFit:
+        """The weights (and calibration) of this strategy on the store's first n cases (and first
+        n_trials trials)."""
 
-    def query(self, problem: dict, k: int | None = None) -> Retrieval:
-        """The k cases nearest to an encoded problem (feature name -> value)."""
+    def query(self, problem: dict, k: int | None = None, seed: int | None = None) -> Retrieval:
+        """The k cases nearest to an encoded problem (feature name -> value); ties broken with `seed`
+        (default: the retriever's generator)."""
         model = self._model()
         store = model.store
         n = len(store)
         if n == 0:
             raise EmptyLibraryError("the library has no cases to retrieve from")
         k = min(k or self.k, n)
-        rows, d, s = self._select(model, query_columns(self.spec, problem), n, k)
+        rng = self.rng if seed is None else np.random.default_rng(seed)
+        rows, d, s = self._select(model, query_columns(self.spec, problem), n, k, rng)
         w = model.fit.weights
         confidence = float(np.mean(model.fit.predicted_error(s))) if len(s) else 1.0
         ids = store.ids
         return Retrieval(case_ids=tuple(int(ids[r]) for r in rows), distances=tuple(map(float, s)),
                          feature_distances=d, weights=dict(zip(self.spec.problem_names, map(float, w))),
                          confidence=confidence, strategy=self.strategy, rows=rows,
-                         agreement=agreement(model.space, store, rows))
+                         agreement=agreement(model.space, store, rows), seed=seed, fit=model.summary.number)
 
-    def _select(self, model, qcols, n, k):
+    def _select(self, model, qcols, n, k, rng):
         per_feature = model.space.query_feature_distances(qcols, model.store, slice(0, n))
         s_all = np.zeros(n)
         for w, d in zip(model.fit.weights, per_feature):
             if w:
                 s_all += w * d
-        rows = top_k(s_all, k, self.rng)
+        rows = top_k(s_all, k, rng)
         return rows, np.stack([d[rows] for d in per_feature], axis=1), s_all[rows]
 
 
@@ -219,7 +250,7 @@ class KNNRetriever(Retriever):
     """Equal weights on every feature (fixed weights as given): the paper's k-NN robot."""
     strategy = "knn"
 
-    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+    def _fit_weights(self, space, store, trials, n, previous, n_trials) -> WeightFit:
         if n < 2:
             return WeightFit(weights=self.learner.equal, n_cases=n)
         anchors, cands, D, Y = self.pairs(space, store, n)
@@ -230,13 +261,13 @@ class AdaptiveRetriever(Retriever):
     """Weights learned from the demonstrations (F1), or with the robot's trials too (F2)."""
     strategy = "adaptive"
 
-    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+    def _fit_weights(self, space, store, trials, n, previous, n_trials) -> WeightFit:
         if n < 2:
             return WeightFit(weights=self.learner.equal, n_cases=n)
         anchors, cands, D, Y = self.pairs(space, store, n)
         extra = None
         if self.spec.target == "reuse-outcome" and trials is not None:
-            extra = reuse_outcome_pairs(space, store, trials)
+            extra = reuse_outcome_pairs(space, store, trials, n, n_trials)
         return self.learner.fit(D, Y, anchors, cands, warm=previous, extra=extra, n_cases=n)
 
 
@@ -245,7 +276,7 @@ class RandomRetriever(Retriever):
     weights; the confidence is the mean solution distance between random pairs."""
     strategy = "random"
 
-    def _fit_weights(self, space, store, trials, n, previous) -> WeightFit:
+    def _fit_weights(self, space, store, trials, n, previous, n_trials) -> WeightFit:
         if n < 2:
             return WeightFit(weights=self.learner.equal, n_cases=n)
         I = self.fit_rng.integers(0, n, 512)
@@ -255,26 +286,27 @@ class RandomRetriever(Retriever):
         return WeightFit(weights=self.learner.equal, calibration=(float(np.mean(y)) if len(y) else 0.0, 0.0),
                          n_cases=n)
 
-    def _select(self, model, qcols, n, k):
-        rows = self.rng.choice(n, k, replace=False)
+    def _select(self, model, qcols, n, k, rng):
+        rows = rng.choice(n, k, replace=False)
         d = model.space.query_distances(qcols, model.store, rows)
         return rows, d, d @ model.fit.weights
 
 
-def reuse_outcome_pairs(space: FeatureSpace, store: CaseStore, trials: CaseStore):
+def reuse_outcome_pairs(space: FeatureSpace, store: CaseStore, trials: CaseStore, n: int | None = None,
+                        n_trials: int | None = None):
     """F2's extra regression pairs: (d(trial problem, reused demonstration), 1 - utility of the trial's
     outcome), utility being log10(1 + score) over the best in the library, or success when no score
-    was ever positive."""
-    reused, outcomes = trials.reused, trials.outcomes
+    was ever positive. On the first n demonstrations and n_trials trials (default: all)."""
+    reused, outcomes = trials.reused[:n_trials], trials.outcomes[:n_trials]
     known = np.flatnonzero((reused >= 0) & np.isfinite(outcomes[:, 0]))
-    pos = {int(cid): row for row, cid in enumerate(store.ids)}
+    pos = {int(cid): row for row, cid in enumerate(store.ids[:n])}
     pairs = [(t, pos[int(reused[t])]) for t in known if int(reused[t]) in pos]
     if not pairs:
         return None
     t_rows = np.array([p[0] for p in pairs])
     j_rows = np.array([p[1] for p in pairs])
     d = space.pair_distances(trials, t_rows, store, j_rows)
-    log_scores = np.log10(1.0 + np.maximum(np.concatenate([outcomes[:, 0], store.outcomes[:, 0]]), 0.0))
+    log_scores = np.log10(1.0 + np.maximum(np.concatenate([outcomes[:, 0], store.outcomes[:n, 0]]), 0.0))
     best = np.nanmax(log_scores) if np.isfinite(log_scores).any() else 0.0
     o = outcomes[t_rows]
     utility = np.log10(1.0 + np.maximum(o[:, 0], 0.0)) / best if best > 0 else np.nan_to_num(o[:, 2])
@@ -294,4 +326,4 @@ def make_retriever(spec, strategy: str | None = None, k: int | None = None, seed
 
 
 __all__ = ["AdaptiveRetriever", "KNNRetriever", "RandomRetriever", "Retrieval", "EmptyLibraryError",
-           "make_retriever", "top_k", "FeatureSpace"]
+           "FitSummary", "make_retriever", "top_k", "FeatureSpace"]

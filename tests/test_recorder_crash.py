@@ -25,8 +25,8 @@ REPORTING = textwrap.dedent("""
             sys.stdout.flush()
 
     class Reporting(Recorder):
-        def _flush(self):
-            super()._flush()
+        def _flush(self, durable=False):
+            super()._flush(durable)
             say("flushed", self.messages)
 """)
 

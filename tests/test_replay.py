@@ -257,3 +257,77 @@ def test_replay_of_a_file_that_is_not_a_recording(tmp_path, capsys):
     bad.write_bytes(b"\x00" * 100)
     assert main(["replay", str(bad)]) == 2
     assert "not an MCAP file" in capsys.readouterr().out
+
+
+def _retrieval_payload(state, proposal, k):
+    r = proposal.retrieval
+    return {"strategy": r.strategy, "k": k, "state_xml": state, "case_ids": list(r.case_ids),
+            "distances": list(r.distances), "weights": r.weights, "confidence": r.confidence,
+            "solution": proposal.solution, "seed": r.seed, "fit": r.fit}
+
+
+def _weights_payload(fit):
+    return {"weights": fit.weights, "n_cases": fit.n_cases, "n_trials": fit.n_trials, "fit": fit.number,
+            "method": "adaptive"}
+
+
+def test_fits_and_retrievals_that_crossed_in_the_session_replay_exactly(tmp_path):
+    """The session fits on one thread and retrieves on another: a fit may be recorded after a case it
+    never saw, before a retrieval that still used the model before it, or after one that already used
+    it. Each fit says what it saw and each retrieval which fit answered it, so replay makes them again."""
+    s = ScriptedSession(tmp_path)
+    s.learner.use_strategy("adaptive", 2)
+    s.mode()
+    for _ in range(8):
+        s.demonstrate()
+    start = s.tablet.state_packet()  # three more demonstrations of one state: they tie
+    for angle in (30.0, 45.0, 60.0):
+        tablet = Tablet(load_level(s.levels[s.level]), s.level)
+        state = tablet.state_packet()
+        start_px, end_px = tablet.screen.drag_for_launch(angle, 0.8)
+        touch, _ = tablet.touch(start_px, end_px, run=True)
+        cid = s.learner.acquire(state, touch.packet, {"source": "teacher", "session": "scripted"})
+        s.rec.record("/learner/case_added", {"case_id": cid, "library_size": len(s.library), "state_xml": state,
+                                             "touch_xml": touch.packet, "provenance": vars(s.library.case(cid).provenance)})
+    fit_a = s.learner.fit(n_cases=len(s.library) - 1)  # a fit that began before the last case was committed
+    s.rec.record("/learner/weights", _weights_payload(fit_a))
+    r1 = s.learner.propose(state, seed=11)  # answered by fit A ...
+    fit_b = s.learner.fit()  # ... while fit B ran, and was announced first
+    s.rec.record("/learner/weights", _weights_payload(fit_b))
+    by_b = s.learner.propose(state, seed=11).retrieval  # what fit B would have answered
+    s.rec.record("/learner/retrieval", _retrieval_payload(state, r1, 2))
+    fit_c = s.learner.fit()
+    r2 = s.learner.propose(start, seed=12)  # answered by fit C, announced before C was
+    s.rec.record("/learner/retrieval", _retrieval_payload(start, r2, 2))
+    s.rec.record("/learner/weights", _weights_payload(fit_c))
+    r3 = s.learner.propose(state, seed=13)
+    s.rec.record("/learner/retrieval", _retrieval_payload(state, r3, 2))
+    assert r1.retrieval.fit < fit_b.number and r2.retrieval.fit == fit_c.number
+    assert (by_b.confidence, by_b.distances) != (r1.retrieval.confidence, r1.retrieval.distances)
+    assert r1.retrieval.distances[0] == r1.retrieval.distances[1]  # a tie, broken by the seed
+    weights = s.close()
+    result = replay(read_log(s.rec.path))
+    try:
+        assert result.mismatches == [] and result.retrievals == 3
+        assert result.learner.weights == weights
+    finally:
+        result.library.close()
+    recorded = [m.payload for m in read_log(s.rec.path).log_messages({"/learner/retrieval"})]
+    recorded[0]["seed"] = 12  # another tie-break than the session's: replay must notice
+    assert _replays_with_mismatch(tmp_path, s.rec.path, recorded)
+
+
+def _replays_with_mismatch(tmp_path, path, retrievals) -> bool:
+    """Rewrite the recording with these retrieval payloads; does `teachpad replay` exit 1?"""
+    from app.log_reader import rewrite
+
+    got = read_log(path)
+    it = iter(retrievals)
+    for i, m in enumerate(got.messages):
+        if got.channels[m.channel_id].topic == "/learner/retrieval":
+            got.messages[i] = type(m)(m.channel_id, m.log_time, json.dumps(next(it)).encode(),
+                                      m.publish_time, m.sequence)
+    changed = tmp_path / "changed.mcap"
+    with open(changed, "wb") as f:
+        rewrite(got, f)
+    return main(["replay", str(changed)]) == 1

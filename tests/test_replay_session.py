@@ -97,6 +97,64 @@ def test_a_scripted_session_replays_to_the_same_library(tmp_path):
     assert got.attachment("feature_spec-01.xml").decode() == SMALLER_SPEC
 
 
+def test_a_session_with_ties_interruptions_a_spec_change_and_a_clear_replays_exactly(tmp_path):
+    """Demonstrations of the same state tie at distance 0, so which case Darwin retrieves is the
+    tie-break's; retrievals cut short by an interruption are never recorded. Replay must still re-run
+    every recorded retrieval and fit exactly, and `--verify` must find the library the session wrote."""
+    from app.cli import main
+
+    spec = default_spec_path().read_text()
+    library_path = tmp_path / "library.sqlite"
+    learner = Learner(spec, CaseLibrary(library_path, "slingshot"), k=2, seed=5, auto_fit=False)
+    room = default_scene()
+    s = Session(bundled_level_paths(), learner, MotionPlayer(room), settings=Settings(ask_for_help=False),
+                spec_text=spec)
+    rec = record_session(s, tmp_path / "logs", room=room)
+
+    def demonstrate_at_start(pull):
+        run_until(s, lambda: ready(s))
+        s.restart_level()
+        run_until(s, lambda: ready(s))
+        trials = s.learner.library.count("trial")
+        demonstrate(s, pull)  # then Darwin takes his turn (turn_after_demo): wait for his shot
+        run_until(s, lambda: ready(s) and s.learner.library.count("trial") > trials)
+
+    try:
+        for pull in PULLS[:3]:  # one state, three demonstrations: ties
+            demonstrate_at_start(pull)
+        run_until(s, lambda: ready(s))
+        s.start_darwin_turn()
+        assert s.phase == "thinking"
+        demonstrate(s, PULLS[3])  # interrupts him while he thinks
+        run_until(s, lambda: ready(s))
+        s.start_darwin_turn()
+        run_until(s, lambda: s.phase == "moving")
+        demonstrate(s, PULLS[0])  # and while his arm moves
+        run_until(s, lambda: ready(s))
+        assert s.apply_spec(SMALLER_SPEC) == []
+        run_until(s, lambda: ready(s) and s.spec_text == SMALLER_SPEC)
+        demonstrate_at_start(PULLS[1])
+        run_until(s, lambda: ready(s))
+        s.library_action("clear")
+        run_until(s, lambda: ready(s) and s.learner.library.count(None) == 0)
+        for pull in PULLS[2:4]:
+            demonstrate_at_start(pull)
+        run_until(s, lambda: ready(s))
+        weights = dict(s.learner.weights)
+    finally:
+        s.close()
+        rec.close()
+    got = read_log(rec.path)
+    events = [m.payload["event"] for m in got.log_messages({"/session/event"})]
+    assert events.count("interrupted") == 2 and "library" in events
+    retrievals = [m.payload for m in got.log_messages({"/learner/retrieval"})]
+    assert any(len(set(r["distances"])) < len(r["distances"]) for r in retrievals)  # ties were broken
+    report = replay_matches(rec.path, library_path, weights)
+    assert report["specs"] == 1 and report["clears"] == 1 and report["trials"] >= 4
+    assert report["retrievals"] == len(retrievals) >= 5 and report["fits_checked"] >= 6
+    assert main(["replay", str(rec.path), "--verify", str(library_path)]) == 0
+
+
 def _free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
