@@ -8,10 +8,11 @@ Crash safety, as measured in the project's MCAP notes: mcap's writer keeps a who
 killed process would lose everything since the last chunk. One writer thread therefore flushes (closes
 the chunk and hands it to the OS) every `FLUSH_INTERVAL_S`, half the one second a kill may cost, so a
 late wake-up of the thread under load still keeps the promise; and right after every event that changes
-the case library (`is_library_event`), which it also fsyncs: `record()` of such an event returns only
-once it is on disk, so it survives a power cut as the SQLite library (WAL, synchronous=FULL) does. The
-streams between those events survive a crash of the process, and a power cut as far as the OS had
-written them. `close()` finishes the file (summary, indexes, footer); it runs at exit and on
+the case library (`is_library_event`): `record()` of such an event returns once it is in the file, so it
+survives a crash of the process. The writer then fsyncs the file (the caller does not wait for that:
+under load a fsync took up to 0.3 s, and the session's events wait behind it), so a power cut loses at
+most the library events of those milliseconds from the recording, which recovery then takes from the
+SQLite library (WAL, synchronous=FULL: every committed case is on disk). `close()` finishes the file (summary, indexes, footer); it runs at exit and on
 SIGTERM/SIGINT. While a file is being written it holds an exclusive `flock`, so the recovery of unfinished
 logs at start (`app.log_reader.recover_unfinished`) never touches a live recording.
 """
@@ -49,13 +50,13 @@ log = logging.getLogger(__name__)
 
 FLUSH_INTERVAL_S = 0.5
 CHUNK_SIZE = 1024 * 1024
-SLOW_DISK_S = 5.0  # a library event not on disk after this long is worth a warning (and still waited for)
+SLOW_DISK_S = 5.0  # a library event not in the file after this long is worth a warning (and still waited for)
 _STOP = object()
 LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revised")  # read back from SQLite
 
 
 def is_library_event(name: str, payload: dict) -> bool:
-    """Does this message record a change of the case library (flushed and fsynced at once)? The topics
+    """Does this message record a change of the case library (flushed at once, then fsynced)? The topics
     so marked in `app.recorder_topics`, and the session's library actions (clear, new, open)."""
     return topic(name).library_changing or (name == "/session/event" and payload.get("event") == "library")
 
@@ -116,6 +117,7 @@ class Recorder:
         self.flush_interval_s = flush_interval_s
         self.error: BaseException | None = None
         self.flushes = 0
+        self.fsyncs = 0  # library events pushed to the disk
         self.messages = 0
         self._tally = Tally()
         self.before_close: list = []  # callables run by close() while recording is still possible
@@ -155,7 +157,7 @@ class Recorder:
 
     def record(self, name: str, payload: dict, publish_time_ns: int | None = None) -> bool:
         """Log `payload` on topic `name`. Returns False (and drops it) once the recorder is closed or failed.
-        A library event (`is_library_event`) returns once it is on disk (flushed and fsynced)."""
+        A library event (`is_library_event`) returns once it is in the file (the fsync follows)."""
         data = encode(payload)
         done = threading.Event() if is_library_event(name, payload) else None
         with self._lock:  # one lock: log times are increasing in queue order, hence in file order
@@ -172,7 +174,7 @@ class Recorder:
         return True
 
     def sync(self) -> bool:
-        """Return once everything recorded so far is on disk (False: the writer has stopped or failed)."""
+        """Return once everything recorded so far is in the file (False: the writer has stopped or failed)."""
         done = threading.Event()
         with self._lock:
             if self.error is not None or not self._thread.is_alive():
@@ -182,15 +184,15 @@ class Recorder:
         return self.error is None
 
     def _wait_for_disk(self, done: threading.Event, what: str) -> None:
-        """Wait until the writer has `what` on disk, however slow the disk is, but not beyond the writer's
-        life (it wakes every waiter when it stops or fails); say so when it takes long."""
+        """Wait until the writer has `what` in the file, however slow the disk is, but not beyond the
+        writer's life (it wakes every waiter when it stops or fails); say so when it takes long."""
         waited = 0.0
         while not done.wait(1.0):
             waited += 1.0
             if not self._thread.is_alive():
                 return
             if waited == SLOW_DISK_S:
-                log.warning("recorder: %s not on disk after %.0f s; still waiting", what, waited)
+                log.warning("recorder: %s not in the file after %.0f s; still waiting", what, waited)
 
     def attach(self, attachment: Attachment) -> None:
         """Add an attachment now (written at once, outside chunks)."""
@@ -236,7 +238,7 @@ class Recorder:
                 if item is _STOP:
                     break
                 if item is not None and item[0] == "sync":
-                    self._flush(durable=True)
+                    self._flush()
                     last_flush, pending = time.monotonic(), False
                     item[1].set()
                     continue
@@ -246,10 +248,12 @@ class Recorder:
                         self._write_attachment(item[1], item[2])
                     else:
                         self._write_message(*item[:4])
-                        if item[4] is not None:
-                            self._flush(durable=True)
+                        if item[4] is not None:  # a library event: in the file, then on the disk
+                            self._flush()
                             last_flush, pending = time.monotonic(), False
                             item[4].set()
+                            os.fsync(self._file.fileno())
+                            self.fsyncs += 1
                 if pending and time.monotonic() - last_flush >= self.flush_interval_s:
                     self._flush()
                     last_flush, pending = time.monotonic(), False
@@ -274,11 +278,9 @@ class Recorder:
             elif isinstance(item, tuple) and len(item) == 5 and item[4] is not None:
                 item[4].set()
 
-    def _flush(self, durable: bool = False) -> None:
-        """Hand the open chunk to the OS; `durable`: and to the disk (fsync)."""
+    def _flush(self) -> None:
+        """Close the open chunk and hand it to the OS."""
         self._writer.flush()
-        if durable:
-            os.fsync(self._file.fileno())
         self.flushes += 1
 
     def _channel(self, name: str) -> int:

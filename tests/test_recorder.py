@@ -160,22 +160,27 @@ def test_library_event_is_on_disk_when_record_returns(tmp_path, monkeypatch, nam
         before = read_log(path)
         assert not before.messages  # still in the open chunk
         rec.record(name, payload or example_payloads()[name])
-        assert rec._file.fileno() in synced  # handed to the disk, not only to the OS: a power cut keeps it
         live = read_log(path)  # read while the recorder is still running: no footer yet
         assert not live.finished
         topics = [m.topic for m in live.log_messages()]
         assert topics.count("/tablet/state") == 20 and name in topics
+        assert rec.sync() and synced == [rec._file.fileno()]  # then handed to the disk (sync itself does not)
     finally:
         rec.close()
     assert read_log(path).finished
 
 
-def test_other_events_wait_for_the_timed_flush(tmp_path):
+def test_other_events_wait_for_the_timed_flush(tmp_path, monkeypatch):
+    import os
+
     path = tmp_path / "live.mcap"
+    synced = []
     with Recorder(path, session_id="live", flush_interval_s=3600) as rec:
+        monkeypatch.setattr(os, "fsync", synced.append)
         rec.record("/session/event", {"event": "turn", "details": {}})
         rec.record("/learner/retrieval", example_payloads()["/learner/retrieval"])
         assert read_log(path).messages == []  # the chunk is still open: no flush for these
+        assert rec.sync() and synced == []    # nor a fsync
 
 
 def test_stream_is_flushed_without_further_events(tmp_path):
