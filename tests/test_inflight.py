@@ -9,6 +9,7 @@ import sys
 import textwrap
 
 from app.inflight import INTERRUPTED, settle
+from children import Deadline
 from app.log_reader import read_log
 from app.recorder import record_session
 from app.motion import MotionPlayer
@@ -61,12 +62,14 @@ CHILD = textwrap.dedent("""
 
 def _run(library, mode: str) -> list[list[str]]:
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(library), mode], stdout=subprocess.PIPE, text=True)
+    deadline = Deadline(proc)
     lines = []
     for line in proc.stdout:
         lines.append(line.split())
         if lines[-1][0] == "committed":
             os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=120)
+    deadline.check()
     return lines
 
 

@@ -11,6 +11,7 @@ import textwrap
 import pytest
 
 from app.log_reader import in_use, is_finished, read_log, recover, recover_unfinished
+from children import Deadline
 
 # What every child starts with: a Recorder that reports each flush (after it reached the file) on stdout.
 REPORTING = textwrap.dedent("""
@@ -25,8 +26,8 @@ REPORTING = textwrap.dedent("""
             sys.stdout.flush()
 
     class Reporting(Recorder):
-        def _flush(self, durable=False):
-            super()._flush(durable)
+        def _flush(self):
+            super()._flush()
             say("flushed", self.messages)
 """)
 
@@ -65,12 +66,14 @@ def _run_until_ready(path, cases: int, flush_s: float, handlers: bool):
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path), str(cases), str(flush_s),
                              "handlers" if handlers else "plain"],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    proc.deadline = Deadline(proc)
     lines = []
     for line in proc.stdout:
         lines.append(line.split())
         if lines[-1] == ["ready"]:
             break
     else:
+        proc.deadline.check()
         raise AssertionError(f"child ended early: {lines[-5:]}")
     # let it stream past the last case (through at least one timed flush), so the signal lands mid-stream
     states = flushes = 0
@@ -86,6 +89,7 @@ def _run_until_ready(path, cases: int, flush_s: float, handlers: bool):
 def _finish(proc, lines):
     lines += [line.split() for line in proc.stdout]
     proc.wait(timeout=30)
+    proc.deadline.check()
     return lines
 
 
@@ -205,6 +209,7 @@ def test_kill_9_mid_teaching_recovers_every_committed_case(tmp_path, seed):
     path, library = tmp_path / "teach.mcap", tmp_path / "library.sqlite"
     proc = subprocess.Popen([sys.executable, "-c", SESSION_CHILD, str(path), str(library), str(seed)],
                             stdout=subprocess.PIPE, text=True)
+    deadline = Deadline(proc)
     kill_after = 3 + seed * 2  # kill right after a commit: before its case reaches the recording
     lines = []
     for line in proc.stdout:
@@ -214,6 +219,7 @@ def test_kill_9_mid_teaching_recovers_every_committed_case(tmp_path, seed):
             break
     lines += [line.split() for line in proc.stdout]
     proc.wait(timeout=30)
+    deadline.check()
     assert proc.returncode == -signal.SIGKILL
     flushed = max(int(w[1]) for w in lines if w[0] == "flushed")
 
@@ -246,6 +252,7 @@ def test_sigterm_to_teachpad_serve_leaves_a_finished_recording(tmp_path):
     logs = tmp_path / "logs"
     proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port), "--logs", str(logs),
                              "--library", str(tmp_path / "library.sqlite")], stdout=subprocess.PIPE, text=True)
+    deadline = Deadline(proc)
     path = None
     for line in proc.stdout:
         if line.startswith("teachpad: recording to "):
@@ -255,6 +262,7 @@ def test_sigterm_to_teachpad_serve_leaves_a_finished_recording(tmp_path):
     assert path is not None, "serve did not say where it records"
     os.kill(proc.pid, signal.SIGTERM)
     proc.communicate(timeout=60)
+    deadline.check()
     assert proc.returncode == -signal.SIGTERM
     assert is_finished(path)
     got = read_log(path)
