@@ -78,6 +78,13 @@ class MotionPlayer:
         self._start(traj, "touch")
         return self._describe(traj, "touch", start_px, end_px, cancelled=False)
 
+    def drop_touch(self) -> bool:
+        """Forget a touch that waits for a gesture and has not begun (nothing to retreat from)."""
+        if self._traj is not None and self._kind == "touch" and "first-frame" not in self._fired:
+            self._traj = None
+            return True
+        return False
+
     def retreat(self) -> dict:
         """Stop the touch at once and take the arm back to rest."""
         if self._traj is None or self._kind != "touch":

@@ -9,7 +9,7 @@ Game objects live in the tablet frame (see app.tablet_space), drawn a little abo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import viser
@@ -130,17 +130,28 @@ class _Batch:
     last: tuple | None = None   # the arrays last sent
 
 
+@dataclass(frozen=True)
+class Aim:
+    """The launch the pull held now would give."""
+    angle: float                                # degrees
+    power: float                                # 0..1
+
+
 @dataclass
 class GameView:
     """What the scene draws from the game each frame (built by the session)."""
     screen: Screen
     drawables: list
     band_to_px: tuple[float, float] | None      # pulled bird position while a drag holds it
-    trajectory: list[tuple[float, float]]       # world units
+    trajectory: list[tuple[float, float]]       # world units: the flight in progress
     score: int
     birds_left: int
     level_name: str
     phase: str
+    previous_path: list = field(default_factory=list)   # the last shot's path, drawn faded while aiming
+    aim: Aim | None = None                      # while a pull holds the bird
+    hint: str = ""                              # the instruction before the first shot
+    notice: str = ""                            # why the last drag was refused
 
 
 @dataclass
@@ -150,6 +161,9 @@ class FrameView:
     finger_px: tuple[float, float] | None       # Darwin's fingertip over the screen, when shown
     finger_on_screen: bool
     speech: str
+    thought: str = ""                           # his thought bubble while he thinks
+    status: str = ""                            # whose turn it is
+    darwins_turn: bool = False                  # he thinks or moves: a touch interrupts him
 
 
 class Scene:

@@ -2,9 +2,10 @@
 
 Modes: `teach` (the teacher demonstrates; Darwin watches, reacts, and takes a turn when asked or after
 each demonstration when `Settings.turn_after_demo`), `darwin` (he plays the level alone), `together`
-(alternate shots). Turn phases: `teacher` (the tablet waits for the teacher), `thinking` (Darwin's
-retrieval runs on the learner thread), `moving` (his arm performs the drag; it reaches the game while
-his finger is on the screen), `retreating` (his arm goes back after an interruption), `flying` (a shot
+(alternate shots). Turn phases: `teacher` (the tablet waits for the teacher), `thinking` (Darwin looks
+at the tablet with a thought bubble while his retrieval runs on the learner thread; at least as long as
+his thinking gesture), `moving` (his arm performs the drag; it reaches the game while his finger is on
+the screen, when he lets go), `retreating` (his arm goes back after an interruption), `flying` (a shot
 is resolving), `over` (the level is decided; the next one starts after a pause).
 
 Every teacher shot becomes a case (the last state packet before the touch + the touch packet), revised
@@ -12,7 +13,8 @@ with its outcome when the shot resolves; every Darwin shot is a trial with its o
 that starts while Darwin thinks or moves interrupts him: he retreats, says he will wait, and the
 teacher's shot is acquired for that state; afterwards his turn resumes when the mode gives him one.
 With `Settings.ask_for_help`, a retrieval whose confidence is below `help_threshold` makes Darwin ask
-for a demonstration instead of guessing.
+for a demonstration instead of guessing. A drag the tablet refuses is answered with its reason
+(`notice()`); his lines queue so each stays up long enough to read (`speech()`).
 
 Threads: browsers' drags arrive on viser's event loop, the 30 Hz loop calls `tick()`; both take the
 session's lock. Every learner call runs on the learner thread (app.worker), so weight fitting and
@@ -48,7 +50,7 @@ from pathlib import Path
 from app.events import EventBus
 from app.motion import MotionPlayer
 from app.replay import outcome_dict
-from app.scene import FrameView, GameView
+from app.scene import Aim, FrameView, GameView
 from app.worker import LearnerThread
 from web_tablet.level import LevelError, load_level
 from web_tablet.packets import ShotResultPacket, StatePacket, TouchPacket, parse_packet
@@ -59,7 +61,13 @@ MODES = ("teach", "darwin", "together")
 MODE_LABELS = {"teach": "Teach", "darwin": "Darwin plays", "together": "Together"}
 PHASES = ("teacher", "thinking", "moving", "retreating", "flying", "over")
 LEVEL_OVER_PAUSE_S = 3.0        # time to look at the result before the next level starts
-SPEECH_SECONDS = 4.0            # a line stays above Darwin's head this long
+SPEECH_MIN_S = 2.5              # a line is shown at least this long before the next one replaces it
+NOTICE_SECONDS = 3.0            # why a drag was refused stays on the tablet this long
+FIRST_HINT = "Drag the bird back and let go"
+# what the teacher is told when the tablet refuses a drag (web_tablet.screen.Refusal, Tablet._refusal)
+REFUSALS = {"not-near-bird": "Start the drag on the bird", "too-short": "Pull the bird further back",
+            "backward": "Pull back, away from the pigs", "bird-flying": "Wait until the bird has landed",
+            "level-over": "The level is over; the next one starts in a moment"}
 JOINT_STATES_REST_S = 1.0       # joint states are published at 30 Hz while moving, 1 Hz at rest
 CLOSE_ROUNDS = 10               # close(): at most this many rounds of waiting for and announcing jobs
 
@@ -87,6 +95,11 @@ class Said:
     at: float
 
 
+def reading_seconds(text: str) -> float:
+    """How long a line stays up when nothing follows it: long enough to read it twice."""
+    return max(4.0, 1.5 + 0.08 * len(text))
+
+
 @dataclass
 class Pending:
     """A fired shot waiting for its result: a case to revise or a trial to record."""
@@ -96,6 +109,7 @@ class Pending:
     case_id: int | None = None       # known once the case is committed
     proposal: object = None
     result_xml: str | None = None    # the shot-result packet, once the shot resolved
+    epoch: int | None = None         # the library it belongs to (Session.library_epoch when linked)
 
 
 @dataclass
@@ -138,13 +152,20 @@ class Session:
         self.revision = 0                    # bumped whenever the panel should refresh
         self.library_revision = 0            # bumped whenever the case library changed
         self._said: Said | None = None
+        self._speech_queue: list[str] = []
+        self._thought = ""                   # Darwin's thought bubble while he thinks
+        self._notice: Said | None = None     # why the tablet refused the teacher's last drag
+        self.teacher_shots = 0               # accepted teacher shots this session (the hint shows before one)
+        self.previous_path: list[tuple[float, float]] = []   # the last resolved shot's flight path
+        self.library_epoch = 0               # bumped (on the learner thread) when the library is replaced
+        self._error_kind = ""                # what last_error came from, so it goes when its cause does
         self._last_state_xml = ""
         self._pending: dict[int, Pending] = {}
         self._over_at: float | None = None
         self._turn_started: float | None = None
         self._darwin_turn_at: float | None = None   # session time his next turn is due
         self._last_joint_pub = 0.0
-        self.first_motion_latency: float | None = None
+        self.plan_latency: float | None = None      # his turn -> his shot retrieved and planned (s)
         self.commit_latency: float | None = None
         self.history.library_size.append((0.0, learner.library.count("demonstration")))
         self.load_level(0)
@@ -197,6 +218,7 @@ class Session:
             self.drag = None
             self._pending.clear()
             self._over_at = None
+            self.previous_path = []
             self._last_state_xml = self.tablet.state_packet()
             self._publish_packet(self._last_state_xml)
             self.phase = "teacher"
@@ -228,10 +250,15 @@ class Session:
 
     # ---- speech -------------------------------------------------------------------------------
     def say(self, text: str, event: str = "", emotion: str = "neutral", gesture: str = "") -> None:
+        """Darwin says `text`: it goes over his head at once, or after the line still being read (each
+        line stays up at least SPEECH_MIN_S), and into the conversation now."""
         if not text:
             return
         now = self.now
-        self._said = Said(text, now)
+        if self._said is not None and now - self._said.at < SPEECH_MIN_S:
+            self._speech_queue = self._speech_queue[-1:] + [text]   # at most two lines wait
+        else:
+            self._said = Said(text, now)
         self.history.conversation.append((now, "Darwin", text))
         self.revision += 1
         self.publish("/robot/behavior", {"event": event, "emotion": emotion, "speech": text, "gesture": gesture})
@@ -241,9 +268,31 @@ class Session:
         self.revision += 1
 
     def speech(self) -> str:
-        if self._said and self.now - self._said.at < SPEECH_SECONDS:
-            return self._said.text
+        """The line over Darwin's head now ("" when he is silent)."""
+        said, now = self._said, self.now
+        if self._speech_queue and (said is None or now - said.at >= SPEECH_MIN_S):
+            said = self._said = Said(self._speech_queue.pop(0), now)
+        if said and now - said.at < reading_seconds(said.text):
+            return said.text
         return ""
+
+    def thought(self) -> str:
+        """Darwin's thought bubble: shown while he thinks about his shot."""
+        return self._thought if self.phase == "thinking" else ""
+
+    def notice(self) -> str:
+        """Why the tablet refused the teacher's last drag, for a few seconds after it."""
+        n = self._notice
+        return n.text if n is not None and self.now - n.at < NOTICE_SECONDS else ""
+
+    def hint(self) -> str:
+        """The one-line instruction, until the teacher's first shot."""
+        return FIRST_HINT if self.teacher_shots == 0 and self.phase == "teacher" and self.drag is None else ""
+
+    def _refused(self, reason: str) -> None:
+        text = REFUSALS.get(reason, reason)
+        self._notice = Said(text, self.now)
+        self.note("tablet", f"drag refused: {text}")
 
     # ---- the teacher's drag (from a browser, or a touch packet from UDP) -----------------------
     def teacher_drag_start(self, px) -> bool:
@@ -253,9 +302,20 @@ class Session:
             if self.phase in ("thinking", "moving"):
                 self.interrupt()
             grabbed = self.phase in ("teacher", "retreating") and can_grab(self.tablet, px)
+            if not grabbed:
+                self._refused(self._why_not_grabbed())
             self.drag = Drag(tuple(px), tuple(px), time.monotonic(), grabbed, self._last_state_xml)
             self.body.watch(px)
             return grabbed
+
+    def _why_not_grabbed(self) -> str:
+        if self.phase == "flying" and any(p.kind == "trial" for p in self._pending.values()):
+            return "Darwin has let go; wait for his bird to land"
+        if self.phase == "over" or self.tablet.game.phase in ("won", "lost"):
+            return "level-over"
+        if self.phase == "flying" or self.tablet.game.phase != "aiming":
+            return "bird-flying"
+        return "not-near-bird"
 
     def teacher_drag_move(self, px) -> None:
         with self.lock:
@@ -275,21 +335,24 @@ class Session:
             return result.packet
 
     def _on_touch(self, touch_xml: str, state_xml: str, source: str, released: float | None = None,
-                  proposal=None) -> None:
+                  proposal=None, epoch: int | None = None) -> None:
         touch = parse_packet(touch_xml)
         self._publish_packet(touch_xml, touch)
         if not touch.accepted:
             if source == "teacher":
-                self.note("tablet", f"drag refused: {touch.reason}")
+                self._refused(touch.reason)
             return
         self.phase = "flying"
+        self._notice = None
+        if source == "teacher":
+            self.teacher_shots += 1
         who = {"teacher": "Teacher", "robot": "Darwin"}[source]
         # the tablet reports the shot, so the conversation shows it as an event, not as something said
         self.note("tablet", f"{who} shot at {touch.angle:.0f} degrees, power {touch.power:.2f}")
         if source == "teacher":
             self._acquire(state_xml, touch_xml, touch, released)
         else:
-            self._pending[touch.seq] = Pending("trial", state_xml, touch_xml, proposal=proposal)
+            self._pending[touch.seq] = Pending("trial", state_xml, touch_xml, proposal=proposal, epoch=epoch)
 
     def _acquire(self, state_xml: str, touch_xml: str, touch, released: float | None) -> None:
         pending = Pending("case", state_xml, touch_xml)
@@ -297,11 +360,13 @@ class Session:
         provenance = {"source": "teacher", "level": self.level_name, "session": self.session_id}
 
         def job():
+            pending.epoch = self.library_epoch
             return self.learner.acquire(state_xml, touch_xml, provenance), self.learner.library.count("demonstration")
 
         def done(committed, error, finished):
             if error is not None:
                 return self._error("acquire", error)
+            self._clear_error("acquire")
             case_id, size = committed
             pending.case_id = case_id
             if released is not None:
@@ -344,16 +409,18 @@ class Session:
             self.event("turn", who="darwin")
             self.revision += 1
             turn = self._turn_started
-
+            # he looks at the tablet and thinks visibly; his reach waits for the gesture to end
+            self._thought = self.body.behave("thinking").speech
             screen, rest = self.tablet.screen, self.body.rest_pose()
 
             def job():
+                epoch = self.library_epoch
                 proposal = self.learner.propose(state_xml)
                 everyone = self.learner.retrieve(state_xml, k=max(1, self.learner.library.count("demonstration")))
                 start_px, end_px = screen.drag_for_launch(*solution_launch(proposal.solution))
                 plan = self.body.plan(start_px, end_px, rest)
                 distances = dict(zip((int(i) for i in everyone.case_ids), map(float, everyone.distances)))
-                return proposal, distances, (plan, start_px, end_px)
+                return proposal, distances, (plan, start_px, end_px, epoch)
 
             def done(found, error, finished):
                 if self.phase != "thinking" or self._turn_started != turn:
@@ -378,10 +445,12 @@ class Session:
         if self.settings.ask_for_help and r.confidence > self.settings.help_threshold:
             self.phase = "teacher"
             return self._ask_for_help(f"predicted error {r.confidence:.2f} > {self.settings.help_threshold:.2f}")
-        plan, start_px, end_px = planned
+        plan, start_px, end_px, epoch = planned
+        if self._turn_started is not None:
+            self.plan_latency = time.perf_counter() - self._turn_started
+        # he goes on thinking until his thinking gesture is over and his arm sets off ("first-frame")
         motion = self.body.play_touch(plan, start_px, end_px)
-        self._darwin_drag = (start_px, end_px, proposal, state_xml)
-        self.phase = "moving"
+        self._darwin_drag = (start_px, end_px, proposal, state_xml, epoch)
         self.publish("/robot/motion", motion)
 
     def _ask_for_help(self, why: str) -> None:
@@ -408,6 +477,7 @@ class Session:
             self.publish("/robot/motion", self.body.retreat())
             self.phase = "retreating"
         else:
+            self.body.drop_touch()   # a reach planned but not begun never starts
             self.phase = "teacher"
         if say:
             self._behave("interrupted")
@@ -425,14 +495,15 @@ class Session:
 
     def _advance_body(self, dt: float) -> None:
         for what in self.body.advance(dt):
-            if what == "first-frame" and self._turn_started is not None and self.phase == "moving":
-                self.first_motion_latency = time.perf_counter() - self._turn_started
+            if what == "first-frame" and self._turn_started is not None and self.phase == "thinking":
+                self.phase = "moving"
+                self.revision += 1
             elif what == "touch-down" and self.phase == "moving":
                 self.event("touch_down", who="darwin")
             elif what == "lift" and self.phase == "moving":
-                start_px, end_px, proposal, state_xml = self._darwin_drag
+                start_px, end_px, proposal, state_xml, epoch = self._darwin_drag
                 result, _ = self.tablet.touch(start_px, end_px, 0.0, self.body.drag_seconds(), "robot")
-                self._on_touch(result.packet, state_xml, "robot", proposal=proposal)
+                self._on_touch(result.packet, state_xml, "robot", proposal=proposal, epoch=epoch)
             elif what == "done" and self.phase == "retreating":
                 self.phase = "teacher"
         now = self.now
@@ -455,6 +526,7 @@ class Session:
         self.publish(topic, {**fields, "xml": xml})
 
     def _on_shot_result(self, result, xml: str) -> None:
+        self.previous_path = self.tablet.game.trajectory
         pending = self._pending.pop(result.touch_seq, None)
         if pending is not None:
             pending.result_xml = xml
@@ -468,6 +540,7 @@ class Session:
             self.phase = "over"
             self._over_at = self.now
             self.event("level_over", won=result.won, score=result.score)
+            self._behave("level_won" if result.won else "level_lost")
             return
         self.phase = "teacher"
         self._next_turn(pending.kind if pending else "case")
@@ -476,12 +549,17 @@ class Session:
         case_id, result_xml = pending.case_id, pending.result_xml
 
         def job():
+            if pending.epoch != self.library_epoch:
+                return None   # its library was cleared or replaced while the shot flew
             self.learner.revise(case_id, result_xml)
             return self.learner.outcome(result_xml)
 
         def done(outcome, error, finished):
             if error is not None:
                 return self._error("revise", error)
+            self._clear_error("revise")
+            if outcome is None:
+                return self.note("learner", f"case {case_id} was not revised: its library has changed")
             self.revision += 1
             self.library_revision += 1
             self.publish("/learner/case_revised", {"case_id": case_id, "outcome": outcome_dict(outcome)})
@@ -494,6 +572,7 @@ class Session:
         def done(_, error, finished):
             if error is not None:
                 return self._error("fit", error)
+            self._clear_error("fit")
             self.revision += 1
             self.publish("/learner/weights", {"weights": {k: float(v) for k, v in self.learner.weights.items()},
                                               "n_cases": self.learner.library.count("demonstration"),
@@ -508,6 +587,8 @@ class Session:
         self.history.darwin_scores.append((attempt, float(result.score_gained)))
 
         def job():
+            if pending.epoch is not None and pending.epoch != self.library_epoch:
+                return None   # the cases it reused were cleared or replaced while his bird flew
             ids = proposal.retrieval.case_ids if proposal is not None else ()
             reused = int(ids[0]) if len(ids) else None
             trial_id = self.learner.record_trial(pending.state_xml, pending.touch_xml, pending.result_xml,
@@ -517,6 +598,9 @@ class Session:
         def done(recorded, error, finished):
             if error is not None:
                 return self._error("trial", error)
+            self._clear_error("trial")
+            if recorded is None:
+                return self.note("learner", "Darwin's shot was not kept as a trial: the library changed while it flew")
             trial_id, outcome = recorded
             self.revision += 1
             self.library_revision += 1
@@ -561,8 +645,15 @@ class Session:
 
     def _error(self, what: str, error: BaseException) -> None:
         self.last_error = f"{what}: {error}"
+        self._error_kind = what
         self.revision += 1
         self.event("error", what=what, message=str(error))
+
+    def _clear_error(self, *kinds: str) -> None:
+        """The error shown came from one of `kinds`, which has now succeeded: its cause is gone."""
+        if self.last_error and self._error_kind in kinds:
+            self.last_error, self._error_kind = "", ""
+            self.revision += 1
 
     # ---- learner settings, spec, library (long work on the learner thread) ---------------------
     def set_learner(self, strategy: str | None = None, k: int | None = None) -> None:
@@ -648,6 +739,7 @@ class Session:
                 return f"{lib.export_csv(path)} cases written to {path}"
             if action == "clear":
                 lib.clear()
+                self.library_epoch += 1
                 self.learner.fit()
                 return "all cases deleted"
             if action == "new" and Path(path).exists():
@@ -657,6 +749,7 @@ class Session:
             new = CaseLibrary(path, lib.task)
             self.learner = Learner(self.learner.spec, new, self.learner.strategy, self.learner.k,
                                    auto_fit=False)
+            self.library_epoch += 1
             lib.close()
             return f"{path} ({new.count('demonstration')} cases)"
 
@@ -664,6 +757,9 @@ class Session:
             if error is not None:
                 self._error(f"library {action}", error)
             else:
+                # an error about the old library's cases, or a refused library action, is now moot
+                self._clear_error(*(f"library {a}" for a in ("new", "open", "export", "clear")),
+                                  *(("acquire", "revise", "trial", "fit") if action != "export" else ()))
                 self.note("learner", f"library {action}: {result}")
                 self.history.library_size.append((self.now, self.learner.library.count("demonstration")))
                 self.library_revision += 1
@@ -677,28 +773,50 @@ class Session:
     # ---- what the scene draws -----------------------------------------------------------------
     def frame(self) -> FrameView:
         with self.lock:
-            game = self.tablet.game
-            band = None
+            game, screen = self.tablet.game, self.tablet.screen
+            band = aim = None
             if self.drag is not None and self.drag.grabbed:
-                band = pulled_bird_px(self.tablet.screen, self.drag.now_px)
+                band = pulled_bird_px(screen, self.drag.now_px)
             elif self.phase == "moving" and self.body.finger_on_screen():
-                band = pulled_bird_px(self.tablet.screen, self.body.finger_px())
+                band = pulled_bird_px(screen, self.body.finger_px())
             drawables = game.drawables()
             if band is not None:
-                drawables = [held_bird(d, self.tablet.screen, band) for d in drawables]
-            view = GameView(screen=self.tablet.screen, drawables=drawables, band_to_px=band,
-                            trajectory=game.trajectory, score=game.score, birds_left=game.birds_left,
-                            level_name=self.level_name, phase=game.phase)
+                drawables = [held_bird(d, screen, band) for d in drawables]
+                reading = screen.launch_for_drag(screen.bird_px(), band)
+                aim = None if isinstance(reading, str) else Aim(*reading)
+            aiming = game.phase == "aiming"
+            view = GameView(screen=screen, drawables=drawables, band_to_px=band,
+                            trajectory=[] if aiming else game.trajectory, score=game.score,
+                            birds_left=game.birds_left, level_name=self.level_name, phase=game.phase,
+                            previous_path=self.previous_path if aiming else [], aim=aim,
+                            hint=self.hint(), notice=self.notice())
             darwin_touching = self.phase in ("moving", "retreating")
             return FrameView(game=view, joints=self.body.joints(),
                              finger_px=self.body.finger_px() if darwin_touching else None,
                              finger_on_screen=darwin_touching and self.body.finger_on_screen(),
-                             speech=self.speech())
+                             speech=self.speech(), thought=self.thought(), status=self.turn_status(),
+                             darwins_turn=self.phase in ("thinking", "moving"))
+
+    def turn_status(self) -> str:
+        """Whose turn it is, in the words the tablet's status line and the panel use."""
+        phase = self.phase
+        if phase == "teacher":
+            if self._darwin_turn_at is not None:
+                return "Darwin's turn next"
+            return "Darwin waits: show him a shot or ask him to play" if self.mode == "darwin" else "your turn"
+        if phase == "moving":
+            return ("Darwin pulls the bird - touch the tablet to stop him" if self.body.finger_on_screen()
+                    else "Darwin reaches for the bird - touch the tablet to stop him")
+        if phase == "flying":
+            return "Darwin's bird flies" if any(p.kind == "trial" for p in self._pending.values()) else "the bird flies"
+        if phase == "over":
+            won = self.tablet.game.phase == "won"
+            return "level cleared! The next level starts soon" if won else "out of birds: the level starts again soon"
+        return {"thinking": "Darwin is thinking - touch the tablet to stop him",
+                "retreating": "Darwin waits for your shot"}[phase]
 
     def status(self) -> str:
-        who = {"teacher": "your turn", "thinking": "Darwin is thinking", "moving": "Darwin is playing",
-               "retreating": "Darwin waits for you", "flying": "the bird flies", "over": "level over"}
-        return f"{MODE_LABELS[self.mode]} - {who[self.phase]}"
+        return f"{MODE_LABELS[self.mode]} - {self.turn_status()}"
 
 
 def can_grab(tablet: Tablet, px) -> bool:

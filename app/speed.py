@@ -1,6 +1,6 @@
 """The app's section of `teachpad bench speed`: server CPU per frame at 30 Hz with one connected
-browser-like client, teacher release to case committed, start of Darwin's turn to his first motion
-frame. Printed, never asserted."""
+browser-like client, teacher release to case committed, start of Darwin's turn to his shot
+retrieved and planned. Printed, never asserted."""
 from __future__ import annotations
 
 import tempfile
@@ -92,10 +92,10 @@ def section() -> list[Measurement]:
                 at_rest = round_ % 2 == 0
                 if at_rest:
                     _wait(lambda: not ws.session.body.moving, 10)
-                ws.session.first_motion_latency = None
+                ws.session.plan_latency = None
                 ws.session.start_darwin_turn()
-                if _wait(lambda: ws.session.first_motion_latency is not None, 10):
-                    turns[at_rest].append(ws.session.first_motion_latency)
+                if _wait(lambda: ws.session.plan_latency is not None, 10):
+                    turns[at_rest].append(ws.session.plan_latency)
                 _wait(lambda: ws.session.phase in ("teacher", "over"), 30)
                 if ws.session.phase == "over":
                     ws.session.restart_level()
@@ -111,13 +111,13 @@ def section() -> list[Measurement]:
             out.append(Measurement(SECTION, f"teacher release -> case committed (median of {len(commits)})",
                                    1e3 * sorted(commits)[len(commits) // 2], "ms", target="<= 20 ms"))
             if turns[True]:
-                out.append(Measurement(SECTION, "Darwin's turn start -> first motion frame, at rest",
+                out.append(Measurement(SECTION, "Darwin's turn start -> his shot planned, at rest",
                                        1e3 * sorted(turns[True])[len(turns[True]) // 2], "ms",
                                        target="<= 150 ms", note="retrieval, reuse and touch planning"))
             if turns[False]:
                 out.append(Measurement(SECTION, "the same, asked for during his reaction gesture",
                                        1e3 * sorted(turns[False])[len(turns[False]) // 2], "ms",
-                                       note="he finishes the gesture first"))
+                                       note="planned while he still gestures"))
             client.close()
         finally:
             ws.stop()

@@ -1,6 +1,7 @@
-"""Darwin's social behaviours: an event of the session (the teacher demonstrated, his shot succeeded or
-failed, the teacher is idle, he was interrupted, he is unsure) selects an emotion group (happy, sad,
-encouraging, attentive, waiting); the group gives a short gesture (joint keyframes, minimum-jerk
+"""Darwin's social behaviours: an event of the session (the teacher demonstrated, his shot succeeded, only
+hit something or failed, the teacher is idle, he was interrupted, he is unsure, he thinks about his
+shot, the level was won or lost) selects an emotion group (happy, sad, encouraging, attentive, waiting,
+thinking); the group gives a short gesture (joint keyframes, minimum-jerk
 interpolated, slowed down to the servos' speed) and a line of speech. Lines and gestures vary, seeded,
 and never repeat back to back. The data lives in `robot_assets/behaviours.json`.
 """
@@ -21,8 +22,9 @@ from robot.model import ARM_JOINTS, HEAD_JOINTS, SITTING_POSE, DarwinModel, mirr
 from robot.scene import Scene, default_scene
 
 BEHAVIOURS_PATH = robot_assets.path("behaviours.json")
-EMOTIONS = ("happy", "sad", "encouraging", "attentive", "waiting")
-EVENTS = ("teacher_demonstrated", "robot_succeeded", "robot_failed", "teacher_idle", "interrupted", "ask_help")
+EMOTIONS = ("happy", "sad", "encouraging", "attentive", "waiting", "thinking")
+EVENTS = ("teacher_demonstrated", "robot_succeeded", "robot_hit", "robot_failed", "teacher_idle", "interrupted",
+          "ask_help", "thinking", "level_won", "level_lost")
 MAX_BEHAVIOURS_BYTES = 200_000
 _PEAK = 1.875                 # peak of d/dtau of the minimum-jerk profile
 RETURN_S = 0.8                # from a gesture's last keyframe back to the sitting pose
@@ -287,13 +289,14 @@ def _default() -> Behaviours:
 
 def event_for_shot(who: str, won: bool, lost: bool, pigs_killed: int, score_gained: float) -> str:
     """The behaviour event a resolved shot raises: the teacher's shot is a demonstration; Darwin's own
-    succeeded if it won the level, killed a pig, or scored without losing the level; else it failed."""
+    succeeded if it won the level or killed a pig, hit something if it only scored, else it failed."""
     if who == "teacher":
         return "teacher_demonstrated"
     if who != "robot":
         raise ValueError(f"who must be 'teacher' or 'robot', got {who!r}")
-    succeeded = won or pigs_killed > 0 or (score_gained > 0 and not lost)
-    return "robot_succeeded" if succeeded else "robot_failed"
+    if won or pigs_killed > 0:
+        return "robot_succeeded"
+    return "robot_hit" if score_gained > 0 else "robot_failed"
 
 
 class _Pairing:

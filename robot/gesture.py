@@ -18,12 +18,13 @@ from robot.model import ARM_JOINTS, ARMS, HEAD_JOINTS, SITTING_POSE, DarwinModel
 from robot.scene import Scene, default_scene
 
 HOVER_HEIGHT_M = 0.025       # fingertip height above the screen before touching down and after lifting
-DRAG_SPEED_M_S = 0.08        # mean fingertip speed of a deliberate slingshot pull
-PRESS_SPEED_M_S = 0.10       # mean speed of touching down and lifting off
-DWELL_START_S = 0.15         # the finger rests on the bird before pulling
-DWELL_END_S = 0.25           # and holds the pull to aim before letting go
+DRAG_SPEED_M_S = 0.06        # mean fingertip speed of a deliberate slingshot pull
+PRESS_SPEED_M_S = 0.08       # mean speed of touching down and lifting off
+DWELL_START_S = 0.3          # the finger rests on the bird before pulling
+DWELL_END_S = 0.4            # and holds the pull to aim before letting go
 SPEED_FRACTION = 0.6         # plan at this fraction of each servo's velocity limit
-MIN_MOVE_S = 0.8             # shortest free move (rest <-> hover)
+MIN_MOVE_S = 0.8             # shortest free move (hover -> rest, a retreat)
+APPROACH_S = 1.3             # shortest reach from rest to hover: a pace a watching teacher can follow
 SAMPLE_DT = 0.01             # trajectory sample period (s)
 _PEAK = 1.875                # peak of d/dtau of the minimum-jerk profile
 _GEOMETRY_SAMPLES = 24
@@ -276,7 +277,7 @@ def plan_touch(start_uv, end_uv, scene: Scene | None = None, arm: str | None = N
     rest_head = np.array([pose[n] for n in HEAD_JOINTS])
     vmax = _limits(model, arm)
     b = _Builder(model, arm, rest_arm, rest_head)
-    _joint_phase(b, "approach", r_hs.q, None, vmax)
+    _joint_phase(b, "approach", r_hs.q, None, vmax, t_min=APPROACH_S)
     _cartesian_phase(b, "touch_down", hs, s0, PRESS_SPEED_M_S, False, vmax)
     t_down = b.t
     _hold(b, "hold_start", DWELL_START_S)

@@ -104,7 +104,10 @@ def test_event_for_shot():
     assert event_for_shot("teacher", won=False, lost=True, pigs_killed=0, score_gained=0) == "teacher_demonstrated"
     assert event_for_shot("robot", won=False, lost=False, pigs_killed=1, score_gained=5000) == "robot_succeeded"
     assert event_for_shot("robot", won=False, lost=False, pigs_killed=0, score_gained=0) == "robot_failed"
-    assert event_for_shot("robot", won=False, lost=True, pigs_killed=0, score_gained=300) == "robot_failed"
+    # points without a pig are not a success, lost level or not ("Yes! I did it!" with the pig alive)
+    assert event_for_shot("robot", won=False, lost=True, pigs_killed=0, score_gained=300) == "robot_hit"
+    assert event_for_shot("robot", won=False, lost=False, pigs_killed=0, score_gained=430) == "robot_hit"
+    assert event_for_shot("robot", won=True, lost=False, pigs_killed=0, score_gained=430) == "robot_succeeded"
     with pytest.raises(ValueError, match="who"):
         event_for_shot("cat", won=False, lost=False, pigs_killed=0, score_gained=0)
 

@@ -176,14 +176,123 @@ def test_close_announces_jobs_that_finished_unannounced(make_session):
 
 
 def test_his_turn_after_a_gesture_starts_and_ends_in_a_natural_pose(make_session):
-    """His reaction's gesture plays out before his arm moves, and the touch returns to the gesture's
-    rest (sitting, looking straight at its target), never to a pose frozen mid-nod or mid-cheer."""
+    """His reaction's gesture plays out before his turn, his thinking gesture before his arm moves,
+    and the touch returns to that gesture's rest (sitting, looking straight at the tablet), never to a
+    pose frozen mid-nod or mid-cheer."""
     s = make_session(ask_for_help=False)
     demonstrate(s)
     run_until(s, lambda: s.body._gesture is not None, 30)   # he reacts to the teacher's shot
-    gesture = s.body._gesture
+    reaction = s.body._gesture
+    run_until(s, lambda: s.phase == "thinking", 30)
+    assert s.body._gesture is not reaction and s.body._gesture.name == "ponder"
+    assert s.thought(), "a thought bubble while he thinks"
+    thinking = s.body._gesture
     run_until(s, lambda: s.phase == "moving", 30)
     run_until(s, lambda: s.body.finger_on_screen() or s.body._gesture is None, 30)
     assert s.body._gesture is None, "the touch must not cut his gesture short"
     run_until(s, lambda: s.body._traj is None, 60)             # the touch is over, his arm is back
-    assert s.body.joints() == pytest.approx(gesture.poses[-1], abs=1e-6)
+    assert s.body.joints() == pytest.approx(thinking.poses[-1], abs=1e-6)
+
+
+def test_a_refused_drag_says_why(make_session):
+    """Drags that start off the bird, while a bird flies, or pull too little are not dropped silently."""
+    s = make_session(turn_after_demo=False)
+    bx, by = s.tablet.screen.bird_px()
+    assert s.hint() == "Drag the bird back and let go"
+    assert not s.teacher_drag_start((bx + 200, by - 200))
+    s.teacher_drag_end((bx + 100, by))
+    assert s.notice() == "Start the drag on the bird" and s.frame().game.notice == s.notice()
+    assert s.teacher_drag_start((bx, by))
+    assert s.teacher_drag_end((bx - 2, by)) is not None          # the tablet reads it as too short
+    assert s.notice() == "Pull the bird further back"
+    assert s.tablet.game.attempt == 0
+    demonstrate(s)
+    assert not s.hint() and not s.notice(), "the hint and the refusal go with the first shot"
+    assert not s.teacher_drag_start((bx, by))
+    assert s.notice() == "Wait until the bird has landed"
+    for _ in range(int(4.0 / DT)):
+        s.tick(DT)
+    assert not s.notice(), "a refusal shows for a few seconds only"
+    assert any("drag refused: Start the drag on the bird" in text for _, _, text in s.history.conversation)
+
+
+def test_his_turn_gives_two_seconds_to_interrupt_and_he_thinks_visibly(make_session):
+    """From 'his turn' to his finger on the screen: at least two seconds of session time, the first of
+    them thinking (a thought bubble, his head on the tablet)."""
+    s = make_session(turn_after_demo=False, ask_for_help=False)
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming" and s.worker.wait_idle())
+    s.start_darwin_turn()
+    started = s.now
+    assert s.phase == "thinking" and s.frame().thought
+    assert "touch the tablet to stop him" in s.turn_status()
+    run_until(s, lambda: s.phase != "thinking", 10)
+    assert s.now - started >= 1.0, "he thinks visibly before reaching"
+    run_until(s, lambda: s.body.finger_on_screen(), 10)
+    assert s.now - started >= 2.0
+    frame = s.frame()
+    assert frame.finger_on_screen and not frame.thought
+
+
+def test_darwin_plays_mode_never_says_your_turn(make_session):
+    s = make_session(ask_for_help=False)
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming")
+    s.set_mode("darwin")
+    seen = set()
+    for _ in range(int(20 / DT)):
+        seen.add(s.status())
+        s.worker.wait_idle()
+        s.tick(DT)
+    assert not any("your turn" in text for text in seen), seen
+    assert "Darwin plays - Darwin is thinking - touch the tablet to stop him" in seen
+
+
+def test_lines_follow_each_other_and_stay_long_enough_to_read(make_session):
+    s = make_session()
+    s.say("Got it.")
+    s.say("Can you teach me this one, please?")
+    assert s.speech() == "Got it."                          # the second waits its turn
+    for _ in range(int(2.6 / DT)):
+        s.tick(DT)
+    assert s.speech() == "Can you teach me this one, please?"
+    for _ in range(int(3.9 / DT)):
+        s.tick(DT)
+    assert s.speech(), "a line stays up long enough to read"
+    for _ in range(int(1.0 / DT)):
+        s.tick(DT)
+    assert s.speech() == ""
+
+
+def test_clearing_the_library_while_his_bird_flies_leaves_no_error(make_session):
+    s = make_session(turn_after_demo=False, ask_for_help=False)
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming" and s.worker.wait_idle())
+    s.start_darwin_turn()
+    run_until(s, lambda: s.phase == "flying", 20)
+    s.library_action("clear")
+    run_until(s, lambda: s.phase == "teacher" and s.worker.wait_idle(), 30)
+    run_until(s, lambda: s.worker.wait_idle() and not s.worker.drain(), 5)
+    assert s.last_error == "" and s.learner.library.count(None) == 0
+    assert any("not kept as a trial" in text for _, _, text in s.history.conversation)
+
+
+def test_his_shot_with_points_but_no_pig_is_not_a_success(make_session):
+    s = make_session()
+    seen = []
+    s.subscribe(lambda topic, payload: seen.append(payload) if topic == "/robot/behavior" else None)
+    result = type("R", (), {"won": False, "lost": False, "pigs_killed": 0, "score_gained": 430})()
+    s._react(result, "trial")
+    s.events.flush()
+    assert seen[-1]["event"] == "robot_hit" and "I did it" not in seen[-1]["speech"]
+
+
+def test_the_last_path_is_drawn_faded_only_while_aiming(make_session):
+    s = make_session(turn_after_demo=False)
+    demonstrate(s)
+    s.tick(DT)
+    flying = s.frame().game
+    assert flying.trajectory and not flying.previous_path
+    run_until(s, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming")
+    aiming = s.frame().game
+    assert aiming.trajectory == [] and len(aiming.previous_path) >= 2
