@@ -26,13 +26,16 @@ from app.session import MODE_LABELS, MODES, Session
 CASE_ROWS = 25
 PLOT_SIZE = (4.2, 2.6)
 MAX_SPEC_BYTES = 1_000_000
-# viser draws a multiline text as at most 6 wrapped lines; the spec editor is the panel's only one, and
-# XML needs room: a tall, scrolling, unwrapped monospace editor (autosize sets an !important inline
-# height, which a min-height still overrides).
+# viser draws a multiline text as at most 6 wrapped lines beside its label; the spec editor is the panel's
+# only one, and XML needs room: a tall, scrolling, unwrapped monospace editor across the whole panel, its
+# label column dropped (a heading names it). Autosize sets an !important inline height, which a
+# min-height still overrides.
 SPEC_EDITOR_CSS = """<style>
 .mantine-Textarea-input { min-height: 55vh !important; max-height: none !important; overflow: auto !important;
-  white-space: pre !important; font-family: ui-monospace, Menlo, Consolas, monospace !important;
-  font-size: 11px !important; line-height: 1.35 !important; }
+  white-space: pre !important; overflow-wrap: normal !important; font-family: ui-monospace, Menlo, Consolas,
+  monospace !important; font-size: 11px !important; line-height: 1.35 !important; }
+div:has(> div > .mantine-Textarea-root) > div:first-child:not(:has(.mantine-Textarea-root)) { display: none; }
+div:has(> .mantine-Textarea-root), .mantine-Textarea-root { width: 100% !important; flex-grow: 1; }
 </style>"""
 
 
@@ -86,14 +89,17 @@ class Panel:
         gui.add_button("Darwin, your turn").on_click(lambda e: s.start_darwin_turn())
         gui.add_button("Tablet view").on_click(lambda e: on_tablet_view(e.client))
         gui.add_button("Teacher view").on_click(lambda e: on_tablet_view(e.client, teacher=True))
-        self.turn_after = gui.add_checkbox("Darwin plays after each demonstration", s.settings.turn_after_demo)
-        self.turn_after.on_update(lambda e: setattr(s.settings, "turn_after_demo", self.turn_after.value))
-        self.ask_help = gui.add_checkbox("Ask for help when unsure", s.settings.ask_for_help)
-        self.ask_help.on_update(lambda e: setattr(s.settings, "ask_for_help", self.ask_help.value))
-        self.help_threshold = gui.add_slider("Unsure above predicted error", 0.0, 1.0, 0.01,
-                                             s.settings.help_threshold)
-        self.help_threshold.on_update(lambda e: setattr(s.settings, "help_threshold", self.help_threshold.value))
         self.conversation = gui.add_markdown("")
+        # folded away by default: the Play tab stays short, so Darwin stays in view below the panel
+        with gui.add_folder("Darwin's settings", expand_by_default=False):
+            self.turn_after = gui.add_checkbox("Darwin plays after each demonstration", s.settings.turn_after_demo)
+            self.turn_after.on_update(lambda e: setattr(s.settings, "turn_after_demo", self.turn_after.value))
+            self.ask_help = gui.add_checkbox("Ask for help when unsure", s.settings.ask_for_help)
+            self.ask_help.on_update(lambda e: setattr(s.settings, "ask_for_help", self.ask_help.value))
+            self.help_threshold = gui.add_slider("Unsure above predicted error", 0.0, 1.0, 0.01,
+                                                 s.settings.help_threshold)
+            self.help_threshold.on_update(
+                lambda e: setattr(s.settings, "help_threshold", self.help_threshold.value))
 
     def _learner_tab(self, gui) -> None:
         from learner.spec import REUSE_METHODS, STRATEGIES
@@ -114,6 +120,7 @@ class Panel:
     def _spec_tab(self, gui) -> None:
         s = self.session
         gui.add_html(SPEC_EDITOR_CSS)
+        gui.add_markdown("**Feature spec** (XML)")
         self.spec_text = gui.add_text("Feature spec", s.spec_text, multiline=True)
         gui.add_button("Check").on_click(lambda e: self._check())
         gui.add_button("Apply").on_click(lambda e: self._apply())
@@ -128,13 +135,16 @@ class Panel:
         self.library_path = gui.add_text("Library file", str(s.learner.library.path))
         gui.add_button("New library").on_click(lambda e: self._library("new", self.library_path.value, ".sqlite"))
         gui.add_button("Open library").on_click(lambda e: self._library("open", self.library_path.value, ".sqlite"))
+        gui.add_button("Export CSV").on_click(lambda e: self._download_csv(e.client))
         self.export_path = gui.add_text("CSV file", str(Path(s.learner.library.path).with_suffix(".csv")))
-        gui.add_button("Export CSV").on_click(lambda e: self._library("export", self.export_path.value, ".csv"))
+        gui.add_button("Save CSV on the server").on_click(
+            lambda e: self._library("export", self.export_path.value, ".csv"))
         gui.add_button("Clear library").on_click(lambda e: self._confirm_clear(True))
         self.clear_yes = gui.add_button("Yes, delete every case", color="red", visible=False)
         self.clear_yes.on_click(lambda e: (self._confirm_clear(False), s.library_action("clear")))
         self.clear_no = gui.add_button("Keep the cases", visible=False)
         self.clear_no.on_click(lambda e: self._confirm_clear(False))
+        self.library_status = gui.add_markdown("")
 
     # ---- actions ------------------------------------------------------------------------------
     def _safely(self, what: str, action):
@@ -186,6 +196,16 @@ class Panel:
             return
         self.session.library_action(action, str(path))
 
+    def _download_csv(self, client) -> None:
+        """Every case as CSV, offered to the browser that asked as a download."""
+        name = Path(self.export_path.value.strip() or "cases.csv").with_suffix(".csv").name
+
+        def done(error, text):
+            if error is None and client is not None:
+                client.send_file_download(name, text.encode("utf-8"), save_immediately=True)
+
+        self.session.library_action("download", name, on_done=done)
+
     def _load_spec(self) -> None:
         try:
             path = allowed_path(self.spec_path.value, self.file_roots, ".xml")
@@ -223,12 +243,18 @@ class Panel:
             busy, error = s.busy, s.last_error
         self.status.content = f"**{html.escape(status)}**" + (f" - {busy}" if busy else "") + (
             f"\n\n<span style='color:#b00'>{html.escape(error)}</span>" if error else "")
-        self.conversation.content = "**Conversation** (newest first)\n\n" + ("\n\n".join(
-            conversation_line(who, text) for _, who, text in convo[::-1]) or "_Nothing said yet._")
+        # a box of fixed height (it scrolls): the panel keeps its size, and Darwin in the 3D view below
+        # it stays in view however long the conversation
+        lines = "<br>".join(conversation_line(who, text) for _, who, text in convo[::-1]) or "<i>Nothing said yet.</i>"
+        self.conversation.content = ("**Conversation** (newest first)\n\n"
+                                     f"<div style='max-height:5.8em;overflow-y:auto;font-size:0.85em;line-height:1.45'>{lines}</div>")
         if self.level.options != self._level_names():
             self.level.options = self._level_names()
         if self.level.value != self._level_names()[s.level_index]:
             self.level.value = self._level_names()[s.level_index]
+        report = html.escape(s.library_report)
+        if self.library_status.content != report:
+            self.library_status.content = report
         self._refresh_library()
 
     def _refresh_library(self) -> None:
@@ -266,7 +292,7 @@ def conversation_line(who: str, text: str) -> str:
     learner reports (shots, spec and library actions) in grey italics."""
     if who in ("tablet", "learner"):
         return f"<span style='color:#666'><i>{html.escape(text)}</i></span>"
-    return f"**{html.escape(who)}:** {html.escape(text)}"
+    return f"<b>{html.escape(who)}:</b> {html.escape(text)}"
 
 
 def _whole(value) -> int:
@@ -338,14 +364,17 @@ def retrieval_png(retrieval, retrieval_all: dict, case_scores: dict[int, float])
         got = [(d, case_scores[int(i)]) for i, d in zip(retrieval.case_ids, retrieval.distances)
                if int(i) in case_scores]
         if got:
-            ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved")
-        ax.legend(fontsize=7)
+            ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved", zorder=3)
+        # the legend above the plot, where it covers no case (a case at distance 0 is the usual one)
+        ax.legend(fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=2, frameon=False,
+                  borderaxespad=0.2)
         _log_score_axis(ax, case_scores.values())
         shown = [*all_d.values(), *map(float, retrieval.distances)]
-        ax.set_xlim(0.0, max([1e-6, *shown]) * 1.08)  # from the query itself; the farthest case not on the edge
+        far = max([1e-6, *shown])
+        ax.set_xlim(-0.04 * far, far * 1.08)   # a case at the query itself is drawn off the axis line
     ax.set_xlabel("distance to query")
     ax.set_ylabel("log10(1 + score)")
-    ax.set_title("Last retrieval", fontsize=9)
+    ax.set_title("Last retrieval", fontsize=9, loc="left")
     return _png(fig)
 
 

@@ -1,15 +1,19 @@
 """The 3D scene: a table, the tablet on it, Darwin sitting at it (his URDF through ViserUrdf), lights,
 a default camera from the teacher's side, and the running game drawn on the tablet's screen as 3D
 geometry: one batched mesh per shape (coloured by material and health), the slingshot and its band, the
-last trajectory dotted, a score strip, Darwin's fingertip marker and his speech label.
+aim line and power while a pull holds the bird, the flight dotted (the last one faded while aiming), a
+status strip (score, birds, level; the hint or why a drag was refused), Darwin's fingertip marker and
+his speech (or thought) bubble. Nothing is drawn off the screen.
 
-`Scene.draw(view)` is called by the 30 Hz loop inside `server.atomic()`; it only sends what changed.
-Game objects live in the tablet frame (see app.tablet_space), drawn a little above the screen surface.
+`Scene.draw(view)` is called by the 30 Hz loop inside `server.atomic()`; it only sends what changed, so
+a world at rest sends nothing. Game objects live in the tablet frame (see app.tablet_space), drawn a
+little above the screen surface.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import textwrap
+from dataclasses import dataclass
 
 import numpy as np
 import viser
@@ -18,6 +22,9 @@ from PIL import Image, ImageDraw, ImageFont
 from viser.extras import ViserUrdf
 
 from app import tablet_space
+from app.layout import DARWIN_REGION
+from app.frame import (GROUND, KIND_COLOURS, SKY, SLINGSHOT_PARTS, FrameView, GameView, aim_line_px,
+                       band_anchors_px, colour_of, drawable_fits, hud_label, still, trajectory_px)
 from robot.scene import Scene as Room
 from robot.tablet import TabletPose
 from web_tablet import catalog
@@ -29,33 +36,17 @@ SCREEN_NODE = "/tablet/screen"
 GAME_ROOT = "/tablet/game"
 SPEECH_NODE = "/darwin_speech"
 FINGER_NODE = "/fingertip"
-SPEECH_ABOVE_TORSO = (0.0, 0.0, 0.15)   # torso frame: just over Darwin's head
+SPEECH_AT_TORSO = (0.07, 0.0, 0.14)     # torso frame: the bubble's corner, over his face
+SPEECH_WRAP = 30        # characters per line of his speech bubble
+FADED_PATH = (205, 230, 248)   # the last shot's path: a little lighter than the sky
 LAYER_M = 0.0006        # height of the game's drawing above the glass (avoids z-fighting)
 OBJECT_THICKNESS_M = 0.0006
 ENVIRONMENT_INTENSITY = 0.3
-PANEL_SHIFT_M = 0.07    # the default view's sideways offset that keeps the panel off the tablet
-
-SKY = (178, 220, 245)
-GROUND = (122, 170, 80)
-MATERIAL_COLOURS = {
-    "wood": (196, 140, 76), "ice": (150, 210, 240), "stone": (140, 140, 150),
-    "platform": (96, 80, 66),
-}
-KIND_COLOURS = {"pig": (110, 200, 70), "tnt": (220, 60, 40), "egg": (245, 245, 235),
-                "slingshot": (110, 70, 40)}
-BIRD_COLOURS = {"BirdRed": (215, 40, 40), "BirdBlue": (80, 150, 230), "BirdYellow": (245, 210, 40),
-                "BirdBlack": (40, 40, 40), "BirdWhite": (240, 240, 240)}
-
-
-def colour_of(kind: str, material: str, type_: str, health: float) -> tuple[int, int, int]:
-    """Material (or kind) colour, darkened as the object loses health."""
-    if kind == "bird":
-        base = BIRD_COLOURS.get(type_, BIRD_COLOURS["BirdRed"])
-    else:
-        base = KIND_COLOURS.get(kind) or MATERIAL_COLOURS.get(material or kind, (180, 180, 180))
-    shade = 0.45 + 0.55 * max(0.0, min(1.0, health))
-    return tuple(int(c * shade) for c in base)
-
+# the default view: Darwin and the tablet seen from the teacher's seat at his right, a little behind and
+# above him (his face, his reaching arm and the screen all in view), framed into layout.DARWIN_REGION
+TEACHER_SIDE = (-0.1, -1.0, 0.45)    # torso frame: from Darwin toward the camera
+HEAD_CENTRE_TORSO = (0.0, 0.0, 0.085)
+HEAD_RADIUS_M = 0.06
 
 def srgb_to_linear(colours: np.ndarray) -> np.ndarray:
     """viser hands per-instance colours to three.js as linear values (unlike a node's `color`, which
@@ -130,42 +121,6 @@ class _Batch:
     last: tuple | None = None   # the arrays last sent
 
 
-@dataclass(frozen=True)
-class Aim:
-    """The launch the pull held now would give."""
-    angle: float                                # degrees
-    power: float                                # 0..1
-
-
-@dataclass
-class GameView:
-    """What the scene draws from the game each frame (built by the session)."""
-    screen: Screen
-    drawables: list
-    band_to_px: tuple[float, float] | None      # pulled bird position while a drag holds it
-    trajectory: list[tuple[float, float]]       # world units: the flight in progress
-    score: int
-    birds_left: int
-    level_name: str
-    phase: str
-    previous_path: list = field(default_factory=list)   # the last shot's path, drawn faded while aiming
-    aim: Aim | None = None                      # while a pull holds the bird
-    hint: str = ""                              # the instruction before the first shot
-    notice: str = ""                            # why the last drag was refused
-
-
-@dataclass
-class FrameView:
-    game: GameView
-    joints: dict[str, float]
-    finger_px: tuple[float, float] | None       # Darwin's fingertip over the screen, when shown
-    finger_on_screen: bool
-    speech: str
-    thought: str = ""                           # his thought bubble while he thinks
-    status: str = ""                            # whose turn it is
-    darwins_turn: bool = False                  # he thinks or moves: a touch interrupts him
-
-
 class Scene:
     def __init__(self, server: viser.ViserServer, room: Room, urdf_path):
         """`room`: robot.scene's table, chair, tablet pose and Darwin's seat."""
@@ -174,8 +129,7 @@ class Scene:
         self.pose: TabletPose = room.tablet
         self._batches: dict[str, _Batch] = {}
         self._last_hud = None
-        self._last_traj = None
-        self._last_speech = None
+        self._last: dict[str, object] = {}     # what each per-frame node was last sent
         s = server.scene
         s.set_up_direction("+z")
         # viser's default lights, and a dimmed environment map: at full strength its reflections wash out
@@ -192,14 +146,21 @@ class Scene:
         self.urdf = ViserUrdf(server, urdf, root_node_name=ROBOT_ROOT)
         self.joint_names = tuple(self.urdf.get_actuated_joint_names())
         self._last_q = None
-        self.speech = s.add_label(SPEECH_NODE, "", position=room.torso_to_world(SPEECH_ABOVE_TORSO),
-                                  anchor="bottom-center", font_screen_scale=1.4, visible=False)
+        self.speech = s.add_label(SPEECH_NODE, "", position=room.torso_to_world(SPEECH_AT_TORSO),
+                                  anchor="top-left", font_screen_scale=1.6, visible=False)
         self.finger = s.add_icosphere(FINGER_NODE, radius=0.006, color=(255, 120, 0), visible=False)
         self.trajectory = s.add_point_cloud(f"{GAME_ROOT}/trajectory", np.zeros((1, 3), np.float32),
                                             (255, 255, 255), point_size=0.0009, point_shape="circle",
                                             visible=False)
+        self.previous = s.add_point_cloud(f"{GAME_ROOT}/previous_path", np.zeros((1, 3), np.float32),
+                                          tuple(int(c) for c in srgb_to_linear(np.array(FADED_PATH))), point_size=0.0006,
+                                          point_shape="circle", visible=False)
         self.band = s.add_line_segments(f"{GAME_ROOT}/band", np.zeros((2, 2, 3), np.float32), (90, 50, 30),
                                         thickness=0.0012, visible=False)
+        self.aim = s.add_line_segments(f"{GAME_ROOT}/aim", np.zeros((1, 2, 3), np.float32), (230, 60, 30),
+                                       thickness=0.0008, visible=False)
+        self.power = s.add_label(f"{GAME_ROOT}/power", "", anchor="bottom-left", font_screen_scale=1.2,
+                                 visible=False)
 
     # ---- static parts -------------------------------------------------------------------------
     def _add_screen(self) -> None:
@@ -217,7 +178,8 @@ class Scene:
             batch.handle.remove()
         self._batches.clear()
         self._last_hud = None
-        self._last_traj = None
+        self._last.pop("trajectory", None)
+        self._last.pop("previous", None)
         ground_px = screen.world_to_px((0.0, catalog.GROUND_Y))[1]
         top = tablet_space.px_to_local(self.pose, (0.0, ground_px), LAYER_M * 0.5)
         bottom = tablet_space.px_to_local(self.pose, (SCREEN_W, SCREEN_H), LAYER_M * 0.5)
@@ -230,9 +192,23 @@ class Scene:
         game = view.game
         self._draw_objects(game)
         self._draw_band(game)
-        self._draw_trajectory(game)
+        self._draw_aim(game)
+        self._draw_path(self.trajectory, "trajectory", game.screen, game.trajectory, LAYER_M * 1.5)
+        self._draw_path(self.previous, "previous", game.screen, game.previous_path, LAYER_M * 1.2)
         self._draw_hud(game)
         self._draw_robot(view)
+
+    def _changed(self, key: str, value) -> bool:
+        """Whether `value` differs from what node `key` last showed (and remember it)."""
+        old = self._last.get(key)
+        same = old is not None and type(old) is type(value) and (
+            np.array_equal(old, value) if isinstance(value, np.ndarray) else old == value)
+        self._last[key] = value
+        return not same
+
+    def _show(self, handle, visible: bool) -> None:
+        if handle.visible != visible:
+            handle.visible = visible
 
     def _draw_objects(self, game: GameView) -> None:
         groups: dict[str, list[Instance]] = {}
@@ -240,7 +216,9 @@ class Scene:
             if d.kind == "slingshot":
                 groups.setdefault("slingshot", []).extend(self._slingshot(d, game.screen))
                 continue
-            inst = instance_of(d, game.screen, self.pose)
+            if not drawable_fits(d, game.screen):
+                continue
+            inst = instance_of(still(d), game.screen, self.pose)   # no idle hops: a world at rest is still
             groups.setdefault(inst.key, []).append(inst)
         for key in set(self._batches) - set(groups):
             self._hide(self._batches[key])
@@ -253,7 +231,7 @@ class Scene:
         colour = KIND_COLOURS["slingshot"]
         out = []
         anchor = screen.anchor
-        for dx, dy, w, h in ((0.0, -0.45, 0.14, 0.9), (-0.15, 0.15, 0.09, 0.45), (0.15, 0.15, 0.09, 0.45)):
+        for dx, dy, w, h in SLINGSHOT_PARTS:
             c = tablet_space.px_to_local(self.pose, screen.world_to_px((anchor[0] + dx, anchor[1] + dy)), LAYER_M)
             out.append(Instance("slingshot", np.array([(-.5, -.5), (.5, -.5), (.5, .5), (-.5, .5)]), c, 0.0,
                                 np.array([w * m, h * m, OBJECT_THICKNESS_M]), colour))
@@ -301,40 +279,44 @@ class Scene:
             batch.last = None
 
     def _draw_band(self, game: GameView) -> None:
+        self._show(self.band, game.band_to_px is not None)
         if game.band_to_px is None:
-            if self.band.visible:
-                self.band.visible = False
             return
-        screen = game.screen
-        ax, ay = screen.anchor
-        prongs = [screen.world_to_px((ax - 0.15, ay + 0.3)), screen.world_to_px((ax + 0.15, ay + 0.3))]
         bird = tablet_space.px_to_local(self.pose, game.band_to_px, LAYER_M * 3)
-        pts = np.array([[tablet_space.px_to_local(self.pose, p, LAYER_M * 3), bird] for p in prongs], np.float32)
-        self.band.points = pts
-        if not self.band.visible:
-            self.band.visible = True
+        pts = np.array([[tablet_space.px_to_local(self.pose, p, LAYER_M * 3), bird]
+                        for p in band_anchors_px(game.screen)], np.float32)
+        if self._changed("band", pts):
+            self.band.points = pts
 
-    def _draw_trajectory(self, game: GameView) -> None:
-        traj = game.trajectory[::3]
-        key = (len(traj), traj[-1] if traj else None)
-        if key == self._last_traj:
+    def _draw_aim(self, game: GameView) -> None:
+        """Where the pull held now sends the bird, and with how much power."""
+        self._show(self.aim, game.aim is not None)
+        self._show(self.power, game.aim is not None)
+        if game.aim is None:
             return
-        self._last_traj = key
-        if len(traj) < 2:
-            self.trajectory.visible = False
+        start, end = aim_line_px(game.screen, game.aim)
+        pts = np.array([[tablet_space.px_to_local(self.pose, p, LAYER_M * 2.5) for p in (start, end)]], np.float32)
+        if self._changed("aim", pts):
+            self.aim.points = pts
+        text = f"power {100 * game.aim.power:.0f}%"
+        if self._changed("power", text):
+            self.power.text = text
+            self.power.position = tuple(tablet_space.px_to_local(self.pose, end, LAYER_M * 3))
+
+    def _draw_path(self, handle, key: str, screen: Screen, path, height: float) -> None:
+        """A flight path as dots, only its part on the screen (sent when it grew)."""
+        points = path[::3]
+        if not self._changed(key, (len(points), points[-1] if points else None)):
             return
-        on_screen = trajectory_px(game.screen, traj)
-        if len(on_screen) < 2:
-            self.trajectory.visible = False
-            return
-        pts = np.array([tablet_space.px_to_local(self.pose, px, LAYER_M * 1.5) for px in on_screen], np.float32)
-        self.trajectory.points = pts
-        self.trajectory.colors = np.tile(np.array([255, 255, 255], np.uint8), (len(pts), 1))
-        self.trajectory.visible = True
+        px = trajectory_px(screen, points) if len(points) >= 2 else np.zeros((0, 2))
+        self._show(handle, len(px) >= 2)
+        if len(px) >= 2:
+            handle.points = np.array([tablet_space.px_to_local(self.pose, p, height) for p in px], np.float32)
 
     def _draw_hud(self, game: GameView) -> None:
-        """Score, birds left and level name as a strip across the top of the screen (sent on change)."""
-        key = (game.score, game.birds_left, game.level_name, game.phase)
+        """Score, birds left and level name as a strip across the top of the screen, with the hint or
+        why a drag was refused under it (sent on change)."""
+        key = (game.score, game.birds_left, hud_label(game.phase, game.level_name), game.notice or game.hint)
         if key == self._last_hud:
             return
         self._last_hud = key
@@ -351,41 +333,46 @@ class Scene:
         if self._last_q is None or not np.allclose(q, self._last_q, atol=1e-4):
             self.urdf.update_cfg(q)
             self._last_q = q
+        self._show(self.finger, view.finger_px is not None)
         if view.finger_px is not None:
             lift = 0.0 if view.finger_on_screen else 0.012
-            self.finger.position = tuple(tablet_space.px_to_world(self.pose, view.finger_px, lift + 0.004))
-            self.finger.color = (255, 60, 0) if view.finger_on_screen else (255, 170, 60)
-            if not self.finger.visible:
-                self.finger.visible = True
-        elif self.finger.visible:
-            self.finger.visible = False
-        if view.speech != self._last_speech:
-            self._last_speech = view.speech
-            self.speech.text = f"Darwin: “{view.speech}”" if view.speech else ""
-            self.speech.visible = bool(view.speech)
+            position = tuple(tablet_space.px_to_world(self.pose, view.finger_px, lift + 0.004))
+            if self._changed("finger", position):
+                self.finger.position = position
+            if self._changed("finger_down", view.finger_on_screen):
+                self.finger.color = (255, 60, 0) if view.finger_on_screen else (255, 170, 60)
+        text = speech_bubble(view.speech, view.thought)
+        if self._changed("speech", text):
+            self.speech.text = text
+            self._show(self.speech, bool(text))
 
     # ---- cameras ------------------------------------------------------------------------------
-    def teacher_camera(self) -> tuple[np.ndarray, np.ndarray]:
-        """The default view: from the teacher's side, in front of the screen (so the game reads the right
-        way up) and off to the side, so Darwin is seen reaching for it."""
-        p = self.pose
-        head = self.room.torso_to_world((0.0, 0.0, 0.12))
-        side = np.asarray(self.room.teacher_face, dtype=float) - np.asarray(self.room.robot_position)
-        side = self.room.robot_rotation @ np.array([0.0, 1.0, 0.0]) * np.sign(
-            side @ (self.room.robot_rotation @ np.array([0.0, 1.0, 0.0])) or 1.0)
-        position = p.center + 0.28 * p.normal + 0.22 * side + np.array([0.0, 0.0, 0.07])
-        target = 0.75 * p.center + 0.25 * head
-        # slide the view sideways so the table sits left of the control panel (top right of the page)
-        forward = target - position
-        right = np.cross(forward, [0.0, 0.0, 1.0])
-        shift = PANEL_SHIFT_M * right / np.linalg.norm(right)
-        return position + shift, target + shift
+    def teacher_camera(self, fov: float, aspect: float) -> tuple[np.ndarray, np.ndarray]:
+        """The default view: Darwin seen from the teacher's side, at his right (his face, his reaching
+        arm, the tablet at his hand), framed into `DARWIN_REGION` of the view: the rest of the page
+        holds the large game window and the control panel. `fov` is the vertical field of view,
+        `aspect` width / height. Returns position, look-at."""
+        head = self.room.torso_to_world(HEAD_CENTRE_TORSO)
+        corners = [tablet_space.px_to_world(self.pose, c) for c in ((0, 0), (SCREEN_W, 0), (0, SCREEN_H),
+                                                                    (SCREEN_W, SCREEN_H))]
+        points = np.array([head + d for d in np.vstack([np.eye(3), -np.eye(3)]) * HEAD_RADIUS_M] + corners)
+        return frame_points(points, self.room.robot_rotation @ np.asarray(TEACHER_SIDE, dtype=float),
+                            DARWIN_REGION, fov, aspect)
+
+def speech_bubble(speech: str, thought: str) -> str:
+    """The text over Darwin's head: what he thinks while he thinks (in parentheses), else what he says
+    (wrapped into a few short lines under his name)."""
+    if thought:
+        return "\n".join(textwrap.wrap(f"( {thought} )", SPEECH_WRAP))
+    if speech:
+        return "Darwin:\n" + "\n".join(textwrap.wrap(f"“{speech}”", SPEECH_WRAP))
+    return ""
 
 
-
-def hud_image(score: int, birds_left: int, level_name: str, phase: str) -> np.ndarray:
-    """The tablet's status strip as an RGB image."""
-    img = Image.new("RGB", (1024, 56), SKY)
+def hud_image(score: int, birds_left: int, label: str, message: str = "") -> np.ndarray:
+    """The tablet's status strip as an RGB image; a message (the hint, or why a drag was refused)
+    gets a second line."""
+    img = Image.new("RGB", (1024, 112 if message else 56), SKY)
     draw = ImageDraw.Draw(img)
     try:
         font = ImageFont.truetype("DejaVuSans-Bold.ttf", 34)
@@ -393,16 +380,52 @@ def hud_image(score: int, birds_left: int, level_name: str, phase: str) -> np.nd
         font = ImageFont.load_default()
     draw.text((16, 9), f"Score {score}", fill=(30, 30, 60), font=font)
     draw.text((380, 9), f"Birds {birds_left}", fill=(150, 20, 20), font=font)
-    label = {"won": "Level cleared!", "lost": "Out of birds"}.get(phase, level_name)
     draw.text((600, 9), label[:22], fill=(30, 30, 60), font=font)
+    if message:
+        draw.rounded_rectangle((12, 60, 1012, 106), radius=10, fill=(255, 248, 220))
+        draw.text((512, 83), message[:50], fill=(120, 60, 0), font=font, anchor="mm")
     return np.asarray(img)
 
 
-def trajectory_px(screen: Screen, points) -> np.ndarray:
-    """The pixels of a flight path's points (game world units) that lie on the screen: the path of a
-    bird that left the level is not drawn on the bezel or in the air beside the tablet."""
-    if len(points) == 0:
-        return np.zeros((0, 2))
-    px = screen.world_to_px(np.asarray(points, dtype=float).reshape(-1, 2))
-    inside = (px[:, 0] >= 0) & (px[:, 0] <= SCREEN_W) & (px[:, 1] >= 0) & (px[:, 1] <= SCREEN_H)
-    return px[inside]
+def frame_points(points: np.ndarray, toward_camera, region, fov: float, aspect: float,
+                 rounds: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """An upright camera (z up) that sees `points` from the direction `toward_camera` and fits them
+    into `region` of its view ((x0, y0, x1, y1) as fractions of the view, y down), off the view's
+    centre if need be: it is turned so the ray through the region's centre runs along -toward_camera,
+    then moved until the points just fill the region. Returns position, look-at."""
+    tan_v = math.tan(fov / 2)
+    tan_h = aspect * tan_v
+    x0, y0, x1, y1 = region
+    goal_u, goal_v = x0 + x1 - 1.0, 1.0 - (y0 + y1)          # the region's centre, -1..1, v up
+    half_u, half_v = x1 - x0, y1 - y0
+    sight = -np.asarray(toward_camera, dtype=float)
+    sight /= np.linalg.norm(sight)
+    forward = sight
+    for _ in range(30):                                      # turn until the region's ray is the sight line
+        right = np.cross(forward, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        ray = forward + goal_u * tan_h * right + goal_v * tan_v * up
+        forward = forward + sight - ray / np.linalg.norm(ray)
+        forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    centre = points.mean(axis=0)
+    rel = points - centre
+    distance = max(np.abs(rel @ right).max() / (half_u * tan_h), np.abs(rel @ up).max() / (half_v * tan_v))
+    position = centre - 1.5 * distance * forward
+    for _ in range(rounds):
+        d = points - position
+        depth = d @ forward
+        u, v = (d @ right) / (depth * tan_h), (d @ up) / (depth * tan_v)
+        scale = max((u.max() - u.min()) / (2 * half_u), (v.max() - v.min()) / (2 * half_v))
+        to_centre = (centre - position) @ forward
+        position = position + forward * to_centre * (1.0 - scale)    # nearer or farther until it fits
+        d = points - position
+        depth = d @ forward
+        u, v = (d @ right) / (depth * tan_h), (d @ up) / (depth * tan_v)
+        to_centre = (centre - position) @ forward
+        position = (position + right * ((u.max() + u.min()) / 2 - goal_u) * to_centre * tan_h
+                    + up * ((v.max() + v.min()) / 2 - goal_v) * to_centre * tan_v)
+    return position, position + forward * ((centre - position) @ forward)

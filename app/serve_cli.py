@@ -23,6 +23,8 @@ def register(sub) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default=DEFAULT_HOST, help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help="HTTP/websocket port (default 8080)")
+    p.add_argument("--tablet-port", type=int, metavar="PORT",
+                   help="the tablet device page's port (default: --port + 1; 0 picks a free one)")
     p.add_argument("--levels", nargs="*", default=[], metavar="PATH",
                    help="Science Birds level files or folders, after the bundled levels")
     p.add_argument("--spec", type=Path, help="feature spec XML (default: the bundled slingshot spec)")
@@ -46,8 +48,9 @@ def serve(args) -> int:
             raise ValueError(f"--spec {args.spec}: no such file")
         if args.k is not None and args.k < 1:
             raise ValueError(f"-k {args.k}: must be at least 1")
+        tablet_port = args.tablet_port if args.tablet_port is not None else (args.port + 1 if args.port else 0)
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
-                         args.udp, peer, logs_dir=None if args.no_record else args.logs)
+                         args.udp, peer, logs_dir=None if args.no_record else args.logs, tablet_port=tablet_port)
     except (ValueError, OSError) as e:  # bad arguments, an unreadable file, a port in use
         print(f"teachpad serve: {e}")
         return 2
@@ -57,7 +60,8 @@ def serve(args) -> int:
 
         install_shutdown(ws.recorder, signals=(signal.SIGTERM,))
         print(f"teachpad: recording to {ws.recorder.path}", flush=True)
-    print(f"teachpad: the workstation is at {ws.url}  (Ctrl-C to stop)", flush=True)
+    print(f"teachpad: the workstation is at {ws.url}, the tablet page at {ws.tablet_url}  (Ctrl-C to stop)",
+          flush=True)
     try:
         threading.Event().wait()
     except KeyboardInterrupt:

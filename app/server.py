@@ -1,7 +1,9 @@
 """`teachpad serve`: the workstation's viser server. It builds the session (tablet, learner, Darwin),
-the 3D scene and the panel, routes drags on the tablet's screen to the session, and runs the 30 Hz loop:
-tick the session, draw the frame in one `server.atomic()` block, refresh the panel when it changed.
-Binds 127.0.0.1 unless `--host` asks otherwise (viser itself would listen on every interface).
+the 3D scene, the panel and the tablet device page (app.tablet_page, on its own port, also shown as the
+game window of the teacher's page), routes drags on the tablet's screen to the session, and runs the
+30 Hz loop: tick the session, draw the frame in one `server.atomic()` block, offer it to the tablet
+pages, refresh the panel when it changed. Binds 127.0.0.1 unless `--host` asks otherwise (viser itself
+would listen on every interface).
 """
 from __future__ import annotations
 
@@ -18,6 +20,8 @@ from app.panel import Panel
 from app.recorder import record_session
 from app.scene import Scene
 from app.session import Session, Settings
+from app.layout import add_game_window
+from app.tablet_page import TabletPage
 from app.serve_cli import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_PORT
 from app.udp import UdpLink
 
@@ -58,10 +62,12 @@ class Workstation:
                  spec_path: Path | None = None, library_path: Path = DEFAULT_LIBRARY,
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
-                 time_scale: float = 1.0, logs_dir: Path | None = None, file_roots: list[Path] | None = None):
+                 time_scale: float = 1.0, logs_dir: Path | None = None, file_roots: list[Path] | None = None,
+                 tablet_port: int = 0):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
         `logs_dir`: record the session there (app.recorder), None: no recording; `file_roots`: the
-        folders the panel may read and write (default: the working folder and the library's)."""
+        folders the panel may read and write (default: the working folder and the library's);
+        `tablet_port`: the tablet device page's port (0: any free one)."""
         from learner.core import Learner
         from learner.library import CaseLibrary
         from learner.spec import parse_spec
@@ -76,14 +82,17 @@ class Workstation:
         self.session = Session(levels or level_paths(None), learner, MotionPlayer(room),
                                settings=settings, spec_text=spec_text)
         self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
+        self.tablet_page = TabletPage(self.session, host, tablet_port)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
         roots = file_roots or [Path.cwd(), Path(library_path).resolve().parent]
         self.panel = Panel(self.server, self.session, self.set_view, roots)
+        self.game_windows: dict[int, object] = {}   # each browser's own game window (Tablet view hides it)
         self.scene.screen.on_drag("left")(self._on_drag)
-        self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(lambda client: self.game_windows.pop(client.client_id, None))
         self.udp = None
         if udp_port is not None:
             self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1))
@@ -102,6 +111,10 @@ class Workstation:
         host = self.server.get_host()
         return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.port}"
 
+    @property
+    def tablet_url(self) -> str:
+        return self.tablet_page.url(self.server.get_host())
+
     # ---- input ----------------------------------------------------------------------------------
     async def _on_drag(self, event) -> None:
         """A drag on the screen glass, from mouse or finger. `async` so phases arrive in order."""
@@ -117,10 +130,20 @@ class Workstation:
         else:
             self.session.teacher_drag_end(px)
 
+    def _on_connect(self, client) -> None:
+        self.game_windows[client.client_id] = add_game_window(client.gui, self.tablet_page.port)
+        self.set_view(client, teacher=True)
+
     def set_view(self, client, teacher: bool = False) -> None:
-        """Point one browser's camera: the default teacher's view, or square onto the tablet."""
+        """Point one browser's camera: the default teacher's view (beside the game window), or square
+        onto the 3D tablet (the game window folded away)."""
+        window = self.game_windows.get(client.client_id)
+        if window is not None and teacher:
+            window.expand()
+        elif window is not None:
+            window.minimize()
         if teacher:
-            position, look_at = self.scene.teacher_camera()
+            position, look_at = self.scene.teacher_camera(client.camera.fov, client.camera.aspect or 16 / 10)
             up = (0.0, 0.0, 1.0)
         else:
             position, look_at, up = self.tablet_view(client)
@@ -161,6 +184,7 @@ class Workstation:
             self.scene.set_level(self.session.tablet.screen)
         with self.server.atomic():
             self.scene.draw(view)
+        self.tablet_page.publish(view)
         self.panel.refresh()
         self.frames += 1
         self.frame_seconds.append(time.perf_counter() - t0)
@@ -196,6 +220,7 @@ class Workstation:
             self._thread.join(timeout=2.0)
         if self.udp is not None:
             self.udp.close()
+        self.tablet_page.stop()
         self.server.stop()
         self.session.close()
         if self.recorder is not None:  # after the session: its last events are delivered first

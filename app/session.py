@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import secrets
 import math
 import threading
@@ -50,7 +51,7 @@ from pathlib import Path
 from app.events import EventBus
 from app.motion import MotionPlayer
 from app.replay import outcome_dict
-from app.scene import Aim, FrameView, GameView
+from app.frame import Aim, FrameView, GameView
 from app.worker import LearnerThread
 from web_tablet.level import LevelError, load_level
 from web_tablet.packets import ShotResultPacket, StatePacket, TouchPacket, parse_packet
@@ -159,6 +160,7 @@ class Session:
         self.previous_path: list[tuple[float, float]] = []   # the last resolved shot's flight path
         self.library_epoch = 0               # bumped (on the learner thread) when the library is replaced
         self._error_kind = ""                # what last_error came from, so it goes when its cause does
+        self.library_report = ""             # how the last library action went (the Library tab shows it)
         self._last_state_xml = ""
         self._pending: dict[int, Pending] = {}
         self._over_at: float | None = None
@@ -322,6 +324,11 @@ class Session:
             if self.drag is not None:
                 self.drag.now_px = tuple(px)
                 self.body.watch(px)
+
+    def teacher_drag_cancel(self) -> None:
+        """The drag was taken away (the page lost the pointer): nothing is shot."""
+        with self.lock:
+            self.drag = None
 
     def teacher_drag_end(self, px) -> str | None:
         """Release: the touch packet goes to the tablet; an accepted shot is acquired as a case."""
@@ -626,8 +633,8 @@ class Session:
             "together": last == "case",
         }[self.mode]
         self.resume_darwin = False
-        if darwin_next:
-            self._darwin_turn_at = self.now + self.body.reaction_seconds()
+        if darwin_next:   # after his reaction, and after his line has been up long enough to read
+            self._darwin_turn_at = self.now + max(self.body.reaction_seconds(), SPEECH_MIN_S)
         else:
             self._darwin_turn_at = None
 
@@ -724,8 +731,9 @@ class Session:
 
     def library_action(self, action: str, path: str | None = None, on_done=None) -> None:
         """`new` / `open` (switch to the library file `path`), `export` (CSV of the cases to `path`),
-        `clear` (delete every case of the task)."""
-        if action not in ("new", "open", "export", "clear"):
+        `download` (the CSV as text, for a browser: `on_done(error, text)`; `path` names it), `clear`
+        (delete every case of the task). `library_report` says how it went."""
+        if action not in ("new", "open", "export", "download", "clear"):
             raise ValueError(f"unknown library action {action!r}")
         if action != "clear" and not path:
             raise ValueError(f"library {action} needs a file path")
@@ -737,6 +745,9 @@ class Session:
             lib = self.learner.library
             if action == "export":
                 return f"{lib.export_csv(path)} cases written to {path}"
+            if action == "download":
+                out = io.StringIO()
+                return lib.write_csv(out), out.getvalue()
             if action == "clear":
                 lib.clear()
                 self.library_epoch += 1
@@ -754,18 +765,26 @@ class Session:
             return f"{path} ({new.count('demonstration')} cases)"
 
         def done(result, error, finished):
+            text = None
+            if action == "download" and error is None:
+                count, text = result
+                result = f"{count} cases sent to your browser as {path}"
+            self.library_report = f"{action}: {error or result}"
             if error is not None:
                 self._error(f"library {action}", error)
             else:
                 # an error about the old library's cases, or a refused library action, is now moot
                 self._clear_error(*(f"library {a}" for a in ("new", "open", "export", "clear")),
                                   *(("acquire", "revise", "trial", "fit") if action != "export" else ()))
-                self.note("learner", f"library {action}: {result}")
+                if action not in ("export", "download"):   # the Library tab reports exports
+                    self.note("learner", f"library {action}: {result}")
                 self.history.library_size.append((self.now, self.learner.library.count("demonstration")))
                 self.library_revision += 1
                 self.event("library", action=action, path=path or "", result=str(result))
             self.revision += 1
-            if on_done:
+            if on_done and action == "download":
+                on_done(error, text)
+            elif on_done:
                 on_done(error)
 
         self.worker.submit(job, done)
@@ -805,14 +824,14 @@ class Session:
                 return "Darwin's turn next"
             return "Darwin waits: show him a shot or ask him to play" if self.mode == "darwin" else "your turn"
         if phase == "moving":
-            return ("Darwin pulls the bird - touch the tablet to stop him" if self.body.finger_on_screen()
-                    else "Darwin reaches for the bird - touch the tablet to stop him")
+            return ("Darwin pulls - touch to stop him" if self.body.finger_on_screen()
+                    else "Darwin reaches - touch to stop him")
         if phase == "flying":
             return "Darwin's bird flies" if any(p.kind == "trial" for p in self._pending.values()) else "the bird flies"
         if phase == "over":
             won = self.tablet.game.phase == "won"
             return "level cleared! The next level starts soon" if won else "out of birds: the level starts again soon"
-        return {"thinking": "Darwin is thinking - touch the tablet to stop him",
+        return {"thinking": "Darwin is thinking - touch to stop him",
                 "retreating": "Darwin waits for your shot"}[phase]
 
     def status(self) -> str:

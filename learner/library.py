@@ -320,24 +320,28 @@ class CaseLibrary:
     # ------------------------------------------------------------ export
 
     def export_csv(self, path) -> int:
-        """Write every case (one row each: provenance, outcome, encoded features) to a CSV file; returns
-        the number of rows."""
+        """Write every case to a CSV file (see `write_csv`); returns the number of rows."""
+        with open(path, "w", newline="") as fh:
+            return self.write_csv(fh)
+
+    def write_csv(self, fh) -> int:
+        """Every case, one row each: provenance, outcome, encoded features (numbers and strings as they
+        are, vectors and point sets as JSON); returns the number of rows."""
         self._require_spec()
         p_names, s_names = self.spec.problem_names, self.spec.solution_names
         header = (["id", "kind", "source", "level", "session", "time", "score", "log_score", "killed",
                    "success", "reused"] + [f"problem.{n}" for n in p_names] + [f"solution.{n}" for n in s_names])
         cases = self.cases(kind=None)
-        with open(path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            for c in cases:
-                o = c.outcome
-                w.writerow([c.id, c.kind, c.provenance.source, c.provenance.level, c.provenance.session,
-                            c.provenance.time, "" if o is None else o.score, "" if o is None else o.log_score,
-                            "" if o is None else o.killed, "" if o is None else int(o.success),
-                            "" if c.reused is None else c.reused]
-                           + [json.dumps(c.problem[n]) for n in p_names]
-                           + [json.dumps(c.solution[n]) for n in s_names])
+        w = csv.writer(fh)
+        w.writerow(header)
+        for c in cases:
+            o = c.outcome
+            w.writerow([c.id, c.kind, c.provenance.source, c.provenance.level, c.provenance.session,
+                        c.provenance.time, "" if o is None else o.score, "" if o is None else o.log_score,
+                        "" if o is None else o.killed, "" if o is None else int(o.success),
+                        "" if c.reused is None else c.reused]
+                       + [_csv_value(c.problem[n]) for n in p_names]
+                       + [_csv_value(c.solution[n]) for n in s_names])
         return len(cases)
 
 
@@ -350,6 +354,12 @@ def _case(row) -> Case:
     outcome = None if score is None else Outcome(score, killed or 0, bool(success))
     return Case(cid, kind, p_xml, s_xml, _decode_json(p), _decode_json(s), outcome,
                 Provenance(source, level, session, created), reused)
+
+
+def _csv_value(v):
+    """A feature value in a CSV cell: a string or number as it is (the writer quotes as CSV needs),
+    a vector or point set as JSON."""
+    return v if isinstance(v, (str, int, float)) else json.dumps(v)
 
 
 def _text(packet) -> str:

@@ -6,7 +6,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from app import panel
-from app.scene import trajectory_px
+from app.frame import trajectory_px
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
 from web_tablet.screen import SCREEN_H, SCREEN_W
@@ -50,5 +50,5 @@ def test_the_flight_path_is_drawn_only_on_the_screen():
 def test_the_conversation_tells_speech_from_reported_events():
     said = panel.conversation_line("Darwin", "I got it! <b>")
     shot = panel.conversation_line("tablet", "Darwin shot at 26 degrees, power 0.85")
-    assert said == "**Darwin:** I got it! &lt;b&gt;"
-    assert "<i>Darwin shot at 26 degrees" in shot and "**" not in shot
+    assert said == "<b>Darwin:</b> I got it! &lt;b&gt;"
+    assert "<i>Darwin shot at 26 degrees" in shot and "<b>" not in shot

@@ -2,6 +2,8 @@
 server on a free port, the real game, learner (SQLite file), Darwin's planner and behaviours."""
 from __future__ import annotations
 
+import csv
+import io
 import threading
 
 import numpy as np
@@ -193,9 +195,16 @@ def test_library_export_clear_new_and_open(station, tmp_path):
         csv_path = tmp_path / "cases.csv"
         client.set_value("CSV file", str(csv_path))
         wait_until(client, lambda: ws.panel.export_path.value == str(csv_path), "the CSV path on the server")
-        client.click("Export CSV")
+        client.click("Save CSV on the server")
         events.wait("/session/event", event="library")
         assert len(csv_path.read_text().strip().splitlines()) == 2   # header + the one case
+        client.click("Export CSV")                                    # a download for this browser
+        got = wait_until(client, lambda: client.downloaded("cases.csv"), "the CSV download")
+        (row,) = csv.DictReader(io.StringIO(got.decode()))
+        assert row["level"] == "01-direct" and row["problem.level"] == "01-direct"   # no JSON quotes
+        reported = wait_until(client, lambda: client.any_markdown("sent to your browser"), "the Library tab's report")
+        assert "1 cases sent to your browser as cases.csv" in reported
+        assert not any("sent to your browser" in t for _, _, t in s.history.conversation)
 
         yes = client.gui_uuid("Yes, delete every case")
         assert client.gui_props(yes).get("visible") is False
@@ -203,7 +212,7 @@ def test_library_export_clear_new_and_open(station, tmp_path):
         wait_until(client, lambda: client.gui_props(yes).get("visible"), "the confirmation")
         assert s.learner.library.count("demonstration") == 1   # nothing deleted before confirming
         client.click("Yes, delete every case")
-        events.wait("/session/event", count=2, event="library")
+        events.wait("/session/event", count=3, event="library")   # save, download, clear
         assert s.learner.library.count("demonstration") == 0
 
         missing = tmp_path / "missing.sqlite"
@@ -217,7 +226,7 @@ def test_library_export_clear_new_and_open(station, tmp_path):
         client.set_value("Library file", str(other))
         wait_until(client, lambda: ws.panel.library_path.value == str(other), "the path on the server")
         client.click("New library")
-        events.wait("/session/event", count=3, event="library")
+        events.wait("/session/event", count=4, event="library")
         assert s.learner.library.path == other and other.exists()
         wait_until(client, lambda: client.any_markdown("other.sqlite"), "the new library in the panel")
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from app import tablet_space
-from app.scene import colour_of, instance_of, srgb_to_linear
+from app.frame import colour_of
+from app.scene import instance_of, srgb_to_linear
 from robot.scene import default_scene
 from robot.tablet import TabletPose
 from web_tablet.game import Drawable

@@ -225,7 +225,7 @@ def test_his_turn_gives_two_seconds_to_interrupt_and_he_thinks_visibly(make_sess
     s.start_darwin_turn()
     started = s.now
     assert s.phase == "thinking" and s.frame().thought
-    assert "touch the tablet to stop him" in s.turn_status()
+    assert "touch to stop him" in s.turn_status()
     run_until(s, lambda: s.phase != "thinking", 10)
     assert s.now - started >= 1.0, "he thinks visibly before reaching"
     run_until(s, lambda: s.body.finger_on_screen(), 10)
@@ -245,7 +245,7 @@ def test_darwin_plays_mode_never_says_your_turn(make_session):
         s.worker.wait_idle()
         s.tick(DT)
     assert not any("your turn" in text for text in seen), seen
-    assert "Darwin plays - Darwin is thinking - touch the tablet to stop him" in seen
+    assert "Darwin plays - Darwin is thinking - touch to stop him" in seen
 
 
 def test_lines_follow_each_other_and_stay_long_enough_to_read(make_session):

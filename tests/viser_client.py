@@ -42,6 +42,7 @@ class ViserTestClient:
         self.gui: dict[str, dict] = {}        # uuid -> {"type": ..., "props": {...}}
         self.scene: dict[str, dict] = {}      # name -> {"type", "props", "position", "wxyz", "visible"}
         self.camera: dict[str, Any] = {}      # the last camera pose the server asked for
+        self.downloads: dict[str, dict] = {}  # transfer uuid -> {"filename", "parts", "part_count"}
         self.received = 0
         self._cond = threading.Condition()
         self._closed = False
@@ -133,6 +134,10 @@ class ViserTestClient:
             self.scene[m["name"]]["wxyz"] = tuple(m["wxyz"])
         elif kind == "SetSceneNodeVisibilityMessage" and m["name"] in self.scene:
             self.scene[m["name"]]["visible"] = m["visible"]
+        elif kind == "FileTransferStartDownload":
+            self.downloads[m["transfer_uuid"]] = {"filename": m["filename"], "part_count": m["part_count"], "parts": {}}
+        elif kind == "FileTransferPart" and m["transfer_uuid"] in self.downloads:
+            self.downloads[m["transfer_uuid"]]["parts"][m["part_index"]] = bytes(m["content"])
         elif kind == "SetCameraPositionMessage":
             self.camera["position"] = tuple(m["position"])
         elif kind == "SetCameraLookAtMessage":
@@ -174,6 +179,14 @@ class ViserTestClient:
 
     def any_markdown(self, needle: str) -> str | None:
         return next((t for t in self.markdown_texts() if needle in t), None)
+
+    def downloaded(self, filename: str) -> bytes | None:
+        """The content of a finished download the server offered under `filename`."""
+        with self._cond:
+            for d in self.downloads.values():
+                if d["filename"] == filename and len(d["parts"]) == d["part_count"]:
+                    return b"".join(d["parts"][i] for i in range(d["part_count"]))
+        return None
 
     # -- scene --------------------------------------------------------------------------------------
     def node(self, name: str) -> dict | None:

@@ -138,6 +138,7 @@ class Drawable:
     polygon: list[tuple[float, float]] | None = None
     circle: tuple[float, float, float] | None = None
     state: str = ""      # birds: waiting, ready, flying
+    hop: float = 0.0     # a waiting bird's idle hop, included in y (a view may draw it still)
 
 
 @dataclass
@@ -760,6 +761,7 @@ class Game:
         for i, type_ in enumerate(w.queue):
             tid = f"bird{w.fired + i}"
             r = catalog.BIRD_TYPES[type_].radius
+            hop = 0.0
             if i == 0 and w.phase == "aiming":
                 x, y, state = w.anchor[0], w.anchor[1], "ready"
             else:
@@ -767,5 +769,5 @@ class Game:
                 hop = 0.15 * max(0.0, math.sin(2 * math.pi * (w.time * 0.7 + w.hop_phase[w.fired + i]))) ** 8
                 x, y = queue_position(w.sling, slot, r)
                 y, state = y + hop, "waiting"
-            out.append(Drawable("bird", tid, type_, "", x, y, 0.0, 1.0, circle=(x, y, r), state=state))
+            out.append(Drawable("bird", tid, type_, "", x, y, 0.0, 1.0, circle=(x, y, r), state=state, hop=hop))
         return out
