@@ -1,8 +1,8 @@
 """The tablet device page: the game alone, filling the screen, for a real touchscreen in front of Darwin
 (the paper's iPad) or a phone, and the game window of the teacher's page. viser serves only its own
 client, so the page has a small HTTP + WebSocket server of its own on a second port: `GET /` is the
-page (`tablet_page.html`), `/ws` the live game. Same origin only: a websocket whose Origin is not this
-server's is refused.
+page (`tablet_page.html`), `/ws` the live game. Every request passes the workstation's app.access check
+first, as the teacher's page does (same origin; off loopback, the token).
 
 Server -> page: one JSON frame (`page_frame`) whenever what it shows changed, in tablet pixels. Flow
 control: the page acknowledges each frame once it has drawn it, and only then gets the next one, always
@@ -140,8 +140,12 @@ class _Page:
 class TabletPage:
     """The page's server, on its own thread and event loop; `publish(view)` from the 30 Hz loop."""
 
-    def __init__(self, session, host: str = "127.0.0.1", port: int = 0):
+    def __init__(self, session, access, host: str = "127.0.0.1", port: int = 0):
+        """`access`: the workstation's app.access.Access, checked before every request (same origin,
+        loopback Host, off loopback the token: the cookie the teacher's page set holds for this port
+        too, since cookies are per host)."""
         self.session = session
+        self.access = access
         self._html = PAGE.read_bytes()
         self._pages: set[_Page] = set()
         self._frame: tuple[int, str] | None = None   # (seq, JSON text) of the newest frame
@@ -178,11 +182,11 @@ class TabletPage:
             await self._stop.wait()
 
     def _http(self, connection: ServerConnection, request: Request) -> Response | None:
+        refused = self.access.check(request)
+        if refused is not None:
+            return refused
         path = request.path.partition("?")[0]
         if path == "/ws":
-            origin, host = request.headers.get("Origin"), request.headers.get("Host")
-            if origin is None or origin != f"http://{host}":
-                return _response(http.HTTPStatus.FORBIDDEN, b"same origin only\n", "text/plain")
             return None   # the websocket handshake goes on
         if path in ("/", "/index.html"):
             # the teacher's page (viser's, on another port of the same host) may frame it; no one else
@@ -277,10 +281,6 @@ class TabletPage:
     def newest_seq(self) -> int:
         """The number of the newest frame offered to the pages."""
         return self._seq
-
-    def url(self, host: str | None = None) -> str:
-        h = host or self.host
-        return f"http://{'127.0.0.1' if h in ('0.0.0.0', '') else h}:{self.port}/"
 
     def stop(self) -> None:
         if self._stop is not None and self._loop.is_running():

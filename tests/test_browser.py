@@ -1,7 +1,9 @@
 """The workstation in a real browser: Debian's chromium driven by Playwright, software WebGL. The teacher's
 page at 1280 x 800 (the game window, Darwin in the 3D view, the control panel), the tablet device page
 on a phone with touch, and the 3D tablet's own drags. Screenshots go to logs/screenshots/ (or to
-$TEACHPAD_SCREENSHOTS, e.g. docs/screenshots) to be looked at; frame rates are not asserted."""
+$TEACHPAD_SCREENSHOTS, e.g. docs/screenshots) to be looked at; frame rates are not asserted. Playwright
+is required (a missing one fails); only Debian's chromium, which pip cannot install, may be absent
+(skip)."""
 from __future__ import annotations
 
 import math
@@ -13,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import viser
+from playwright import sync_api  # a required test dependency (the [test] extra); only chromium may be absent
 from PIL import Image
 
 from app import tablet_space
@@ -28,7 +31,6 @@ SHOTS = Path(os.environ.get("TEACHPAD_SCREENSHOTS") or REPO / "logs" / "screensh
 DESK = {"width": 1280, "height": 800}
 PHONE = {"width": 390, "height": 844}
 
-sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
 pytestmark = [
     pytest.mark.browser,
     pytest.mark.slow,  # software WebGL on two cores: a page takes seconds to draw
@@ -64,19 +66,20 @@ def wait(cond, timeout=60.0, what=""):
         time.sleep(0.02)
 
 
-def open_page(browser, ws, viewport=DESK, touch=False):
-    """The teacher's page, connected, its scene and game window drawn."""
+def open_page(browser, ws, viewport=DESK, touch=False, url=None):
+    """The teacher's page, connected, its scene drawn."""
     context = browser.new_context(viewport=viewport, has_touch=touch)
     context.set_default_timeout(120_000)   # two shared cores: the page may answer slowly
     page = context.new_page()
-    page.goto(ws.url)
+    page.goto(url or ws.url)
     page.wait_for_selector("canvas", timeout=60_000)
     page.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60_000)
     wait(lambda: ws.server.get_clients(), what="the browser registering")
     page.wait_for_function("""() => { const m = window.__viserMutable; return m && m.nodeRefFromName &&
         m.nodeRefFromName['/tablet/screen'] && Object.keys(m.nodeRefFromName).some(n => n.startsWith('/darwin/')); }""",
                            timeout=60_000)
-    page.evaluate("() => document.querySelectorAll('button.mantine-Notification-closeButton').forEach(b => b.click())")
+    # hidden, not clicked: on a loaded machine a click waits for frames software WebGL is slow to draw
+    page.add_style_tag(content=".mantine-Notification-root { display: none !important; }")
     return context, page
 
 
@@ -328,3 +331,26 @@ def test_spec_editor_applies(browser, station):
         assert "birdsLeft" not in [f.name for f in station.session.learner.spec.problem]
     finally:
         context.close()
+
+
+def test_on_the_network_the_token_url_opens_the_page_and_the_bare_url_does_not(browser, tmp_path):
+    ws = Workstation(host="0.0.0.0", port=0, library_path=tmp_path / "library.sqlite",
+                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
+    try:
+        context = browser.new_context(viewport=DESK)
+        refused = context.new_page().goto(ws.url)
+        assert refused.status == 403 and "token" in refused.text()
+        refused = context.new_page().goto(ws.tablet_url)
+        assert refused.status == 403 and "token" in refused.text(), "the tablet page asks for it too"
+        context.close()
+        assert not ws.server.get_clients()
+        context, page = open_page(browser, ws, url=ws.token_url)   # the page connects with the cookie
+        assert ws.access.token not in page.url, "the token leaves the address bar"
+        assert ws.access.token not in page.content()
+        game_frame(page, ws)                      # the game window's page: the same cookie lets it in
+        page.get_by_role("button", name="Darwin, your turn").click()
+        wait(lambda: ws.session.phase != "teacher" or ws.session.history.conversation, what="the click")
+        shot(page, "token-url.png")
+        context.close()
+    finally:
+        ws.stop()
