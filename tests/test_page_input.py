@@ -135,9 +135,9 @@ def test_the_page_is_never_shown_an_absolute_server_path(station, tmp_path):
         assert f"{LIBRARY_MARK}missing.sqlite" in client.any_markdown("no such library file")
         client.set_value("CSV file", "cases.csv")
         client.wait_for(lambda: ws.panel.export_path.value == "cases.csv", what="the CSV path")
-        client.click("Export CSV")
+        client.click("Save CSV on the server")
         client.wait_for(lambda: client.any_markdown("cases written to"), what="the export")
-        client.click("Export CSV")                  # a second time: the file exists now
+        client.click("Save CSV on the server")      # a second time: the file exists now
         client.wait_for(lambda: client.any_markdown("cases.csv exists"), what="the question")
         client.set_value("Spec file", "/etc/passwd.xml")
         client.click("Load spec")
