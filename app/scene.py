@@ -130,6 +130,7 @@ class Scene:
         self._batches: dict[str, _Batch] = {}
         self._last_hud = None
         self._last: dict[str, object] = {}     # what each per-frame node was last sent
+        self._sent = False                      # whether the frame being drawn sent anything
         s = server.scene
         s.set_up_direction("+z")
         # viser's default lights, and a dimmed environment map: at full strength its reflections wash out
@@ -188,8 +189,10 @@ class Scene:
                                   abs(bottom[1] - top[1]), LAYER_M), color=GROUND, position=centre)
 
     # ---- per frame ----------------------------------------------------------------------------
-    def draw(self, view: FrameView) -> None:
+    def draw(self, view: FrameView) -> bool:
+        """Draw one frame; whether anything was sent (a world at rest sends nothing)."""
         game = view.game
+        self._sent = False
         self._draw_objects(game)
         self._draw_band(game)
         self._draw_aim(game)
@@ -197,6 +200,7 @@ class Scene:
         self._draw_path(self.previous, "previous", game.screen, game.previous_path, LAYER_M * 1.2)
         self._draw_hud(game)
         self._draw_robot(view)
+        return self._sent
 
     def _changed(self, key: str, value) -> bool:
         """Whether `value` differs from what node `key` last showed (and remember it)."""
@@ -204,11 +208,13 @@ class Scene:
         same = old is not None and type(old) is type(value) and (
             np.array_equal(old, value) if isinstance(value, np.ndarray) else old == value)
         self._last[key] = value
+        self._sent |= not same
         return not same
 
     def _show(self, handle, visible: bool) -> None:
         if handle.visible != visible:
             handle.visible = visible
+            self._sent = True
 
     def _draw_objects(self, game: GameView) -> None:
         groups: dict[str, list[Instance]] = {}
@@ -259,8 +265,9 @@ class Scene:
             h.batched_scales = scale
             h.batched_colors = colours
             batch.last = (pos, wxyz, scale, colours)
-        if n and not h.visible:
-            h.visible = True
+            self._sent = True
+        if n:
+            self._show(h, True)
 
     def _new_batch(self, key: str, sample: Instance, capacity: int) -> _Batch:
         outline = CIRCLE_OUTLINE if sample.outline is None else sample.outline
@@ -275,7 +282,7 @@ class Scene:
 
     def _hide(self, batch: _Batch) -> None:
         if batch.handle.visible:
-            batch.handle.visible = False
+            self._show(batch.handle, False)
             batch.last = None
 
     def _draw_band(self, game: GameView) -> None:
@@ -320,6 +327,7 @@ class Scene:
         if key == self._last_hud:
             return
         self._last_hud = key
+        self._sent = True
         w, _ = self.pose.screen_size
         strip = hud_image(*key)
         height_m = w * strip.shape[0] / strip.shape[1]
@@ -332,6 +340,7 @@ class Scene:
         q = np.array([view.joints.get(n, 0.0) for n in self.joint_names])
         if self._last_q is None or not np.allclose(q, self._last_q, atol=1e-4):
             self.urdf.update_cfg(q)
+            self._sent = True
             self._last_q = q
         self._show(self.finger, view.finger_px is not None)
         if view.finger_px is not None:

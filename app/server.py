@@ -19,6 +19,7 @@ import numpy as np
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
 from app.motion import MotionPlayer
+from app.pacing import Pacer
 from app.page_files import PageFiles
 from app.panel import Panel
 from app.recorder import record_session
@@ -131,6 +132,7 @@ class Workstation:
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
+        self.pacer = Pacer(self.server)
         self.udp = None
         if udp_port is not None:
             self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1),
@@ -254,15 +256,19 @@ class Workstation:
 
     # ---- the loop -------------------------------------------------------------------------------
     def frame(self, dt: float) -> None:
-        """One frame: advance the session, draw it, refresh the panel."""
+        """One frame: advance the session, draw it (the 3D scene only when every browser has shown the
+        last one, app.pacing), offer it to the tablet pages, refresh the panel."""
         t0 = time.perf_counter()
         self.session.tick(dt)
         view = self.session.frame()
         if self.session.tablet.level is not self._level_drawn:
             self._level_drawn = self.session.tablet.level
             self.scene.set_level(self.session.tablet.screen)
-        with self.server.atomic():
-            self.scene.draw(view)
+        if not self.pacer.behind():
+            with self.server.atomic():
+                sent = self.scene.draw(view)
+            if sent:
+                self.pacer.sent()
         self.tablet_page.publish(view)
         self.panel.refresh()
         self._report_link()

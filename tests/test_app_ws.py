@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -272,3 +273,45 @@ def test_bad_values_from_a_browser_change_nothing(station):
         assert (s.learner.k, s.mode, s.level_index) == (1, "teach", 0)
         shown = wait_until(client, lambda: client.any_markdown("level:"), "the error in the panel")
         assert "color:#b00" in shown
+
+
+@pytest.fixture
+def real_time_station(tmp_path):
+    ws = Workstation(port=0, library_path=tmp_path / "library.sqlite", time_scale=1.0,
+                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
+    yield ws
+    ws.stop()
+
+
+def test_a_slow_browser_is_sent_fewer_newer_frames_and_catches_up_within_a_second(real_time_station):
+    """A browser that takes 0.1 s over each frame (a third of the loop's rate) while a bird flies: the
+    3D frames wait for it (app.pacing) instead of piling up, so when the world comes to rest it shows
+    the last state within a second."""
+    ws, s = real_time_station, real_time_station.session
+    slow = ViserTestClient(ws.port, frame_seconds=0.1)
+    try:
+        slow.wait_for(lambda: slow.node(SCREEN_NODE), what="the scene")
+        (client_id,) = ws.server.get_clients()
+        wait_until(slow, lambda: ws.pacer.lags()[client_id], "the first round trip (the scene's first sending)")
+        before, pings = slow.received, len(ws.pacer.lags()[client_id])
+        bird = s.tablet.screen.bird_px()
+        assert s.teacher_drag_start(bird) and s.teacher_drag_end((bird[0] - 100.0, bird[1] + 30.0))
+        wait_until(slow, lambda: s.tablet.game.phase == "flying", "the bird flying")
+        wait_until(slow, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", "the world at rest", 60)
+        at_rest = time.monotonic()
+        batch = next(b for key, b in ws.scene._batches.items() if key == "circle")
+        name, final = batch.handle.name, np.asarray(batch.last[0], np.float32).ravel()
+
+        def shows_final():
+            node = slow.node(name)
+            got = node and node["props"].get("batched_positions")
+            return got is not None and len(got) == len(final) and np.allclose(got, final, atol=1e-6)
+        wait_until(slow, shows_final, "the slow browser showing the bird at rest", 10)
+        caught_up = time.monotonic() - at_rest
+        assert caught_up <= 1.0, f"{caught_up:.2f} s behind"
+        assert ws.pacer.skipped > 0, "frames were skipped for it"
+        lags = ws.pacer.lags()[client_id][pings:]
+        assert lags and max(lags) < 1.0, f"round trips while the bird flew: {lags}"
+        assert slow.received - before < 0.5 * ws.frames, "fewer frames than the loop drew"
+    finally:
+        slow.close()

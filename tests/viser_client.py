@@ -40,8 +40,11 @@ class ViserTestClient:
 
     def __init__(self, port: int, host: str = "127.0.0.1", timeout: float = 10.0,
                  camera_position=(0.9, 0.0, 0.45), camera_look_at=(0.15, 0.0, 0.0),
-                 token: str | None = None, origin: str | None = None):
+                 token: str | None = None, origin: str | None = None, frame_seconds: float = 0.0):
+        """`frame_seconds`: how long this client takes over each frame it receives (a slow browser)."""
         self.timeout = timeout
+        self.frame_seconds = frame_seconds
+        self.applied: list[tuple[float, dict]] = []   # (time, message) of every message applied, in order
         self.gui: dict[str, dict] = {}        # uuid -> {"type": ..., "props": {...}}
         self.scene: dict[str, dict] = {}      # name -> {"type", "props", "position", "wxyz", "visible"}
         self.camera: dict[str, Any] = {}      # the last camera pose the server asked for
@@ -99,13 +102,20 @@ class ViserTestClient:
         try:
             for frame in self._ws:
                 messages = decode_frame(frame)
+                if self.frame_seconds:
+                    time.sleep(self.frame_seconds)
                 with self._cond:
                     before = dict(self.camera)
+                    now = time.monotonic()
                     for m in messages:
                         self._apply(m)
+                        self.applied.append((now, m))
                     moved = self.camera != before
                     self.received += 1
                     self._cond.notify_all()
+                for m in messages:   # a browser answers localStorage reads in order, after the rest
+                    if m.get("type") == "LocalStorageGetItemRequestMessage":
+                        self.send(vm.LocalStorageGetItemResponseMessage(None, None, m["request_uuid"]))
                 if moved:  # a browser moves its camera as told and reports the new pose back
                     self.send_camera(self.camera.get("position", self.camera_position),
                                      self.camera.get("look_at", self.camera_look_at),
