@@ -15,7 +15,7 @@ STRIP_PX = 36                # the tablet page's status strip when embedded
 WINDOW_MARGIN_PX = 12
 # where Darwin is framed in the view, as fractions (x0, y0, x1, y1; y down): right of the game window,
 # under the control panel of a 1280 x 800 window (a larger window leaves more room around it)
-DARWIN_REGION = (0.61, 0.70, 0.99, 0.99)
+DARWIN_REGION = (0.61, 0.66, 0.99, 0.99)
 # viser has no setting for the orbit's speed; its camera controls are reachable from a frame of the
 # page's own origin (a srcdoc frame), which slows rotating and zooming down
 ORBIT = {"azimuthRotateSpeed": 0.4, "polarRotateSpeed": 0.4, "dollySpeed": 0.15, "truckSpeed": 1.0}

@@ -508,6 +508,7 @@ class Session:
                 self.phase = "moving"
                 self.revision += 1
             elif what == "touch-down" and self.phase == "moving":
+                self.revision += 1   # "reaches" becomes "pulls" in the panel
                 self.event("touch_down", who="darwin")
             elif what == "lift" and self.phase == "moving":
                 start_px, end_px, proposal, state_xml, epoch = self._darwin_drag

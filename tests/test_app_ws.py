@@ -13,7 +13,6 @@ import pytest
 from app import tablet_space
 from app.scene import SCREEN_NODE
 from app.server import Workstation
-from app.session import Settings
 from viser_client import ViserTestClient
 
 TIME_SCALE = 4.0  # the session runs four times faster than real time; every wait is on a condition
@@ -44,11 +43,8 @@ class Events:
 
 
 @pytest.fixture
-def station(tmp_path):
-    ws = Workstation(port=0, library_path=tmp_path / "library.sqlite", time_scale=TIME_SCALE,
-                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
-    yield ws
-    ws.stop()
+def station(make_station):
+    return make_station(TIME_SCALE)
 
 
 def connect(ws: Workstation) -> ViserTestClient:
@@ -276,11 +272,8 @@ def test_bad_values_from_a_browser_change_nothing(station):
 
 
 @pytest.fixture
-def real_time_station(tmp_path):
-    ws = Workstation(port=0, library_path=tmp_path / "library.sqlite", time_scale=1.0,
-                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
-    yield ws
-    ws.stop()
+def real_time_station(make_station):
+    return make_station(1.0)
 
 
 def test_a_slow_browser_is_sent_fewer_newer_frames_and_catches_up_within_a_second(real_time_station):
@@ -292,7 +285,7 @@ def test_a_slow_browser_is_sent_fewer_newer_frames_and_catches_up_within_a_secon
     try:
         slow.wait_for(lambda: slow.node(SCREEN_NODE), what="the scene")
         (client_id,) = ws.server.get_clients()
-        wait_until(slow, lambda: ws.pacer.lags()[client_id], "the first round trip (the scene's first sending)")
+        wait_until(slow, lambda: ws.pacer.lags().get(client_id), "the first round trip (the scene's first sending)")
         before, pings = slow.received, len(ws.pacer.lags()[client_id])
         bird = s.tablet.screen.bird_px()
         assert s.teacher_drag_start(bird) and s.teacher_drag_end((bird[0] - 100.0, bird[1] + 30.0))

@@ -175,6 +175,8 @@ def test_the_default_view_shows_the_game_large_and_darwin_beside_it(browser, sta
             p = page_point(page, station, world)
             assert 0 <= p[0] <= DESK["width"] and 0 <= p[1] <= DESK["height"], (what, p)
             assert not inside(p, window) and not inside(p, panel), (what, p, window, panel)
+        # the orbit stays, gentler than viser's default (camera-controls' speed 1)
+        page.wait_for_function("() => window.__viserMutable.cameraControl.azimuthRotateSpeed < 0.5")
     finally:
         context.close()
 
@@ -221,6 +223,9 @@ def test_darwin_thinks_then_drags_in_view(browser, station):
         shot(page, "darwin-drag.png")
         go()
         wait(lambda: s.learner.library.count("trial") == 1, what="his trial")
+        page.get_by_role("tab", name="Learner").click()
+        page.wait_for_function("() => [...document.querySelectorAll('img')].filter(i => i.naturalWidth > 100).length >= 3")
+        shot(page, "learner-tab.png")
     finally:
         context.close()
 

@@ -15,7 +15,6 @@ from websockets.exceptions import InvalidStatus
 
 from app.frame import clip_segment, drawable_fits
 from app.server import Workstation
-from app.session import Settings
 from app.tablet_page import BadMessage, page_frame, parse_message
 from viser_client import ViserTestClient
 from web_tablet.game import Drawable
@@ -78,11 +77,31 @@ class PageClient:
 
 
 @pytest.fixture
-def station(tmp_path):
-    ws = Workstation(port=0, library_path=tmp_path / "library.sqlite", time_scale=TIME_SCALE,
-                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
-    yield ws
-    ws.stop()
+def station(make_station):
+    return make_station(TIME_SCALE)
+
+
+@pytest.fixture
+def page(station):
+    """One tablet page on the station, with its first frame."""
+    client = PageClient(station)
+    client.wait(lambda: client.frames, what="a first frame")
+    yield client
+    client.close()
+
+
+def shoot(session):
+    """The teacher's shot, straight through the session."""
+    bird = session.tablet.screen.bird_px()
+    assert session.teacher_drag_start(bird) and session.teacher_drag_end((bird[0] - 100.0, bird[1] + 30.0))
+
+
+def until(cond, timeout, what):
+    """Poll a condition of the server's state (the page client runs on its own thread)."""
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.02)
 
 
 def events_of(session):
@@ -107,7 +126,7 @@ def events_of(session):
     return wait
 
 
-def test_the_page_is_served_and_only_its_own_origin_may_connect(station):
+def test_the_page_is_served_and_only_its_own_origin_may_connect(station, page):
     port = station.tablet_page.port
     with urllib.request.urlopen(f"http://127.0.0.1:{port}/") as r:
         body = r.read().decode()
@@ -118,66 +137,47 @@ def test_the_page_is_served_and_only_its_own_origin_may_connect(station):
     with pytest.raises(InvalidStatus) as refused:
         PageClient(station, origin="http://evil.example")
     assert refused.value.response.status_code == 403
-    page = PageClient(station)
-    try:
-        page.wait(lambda: page.frames, what="a first frame")
-    finally:
-        page.close()
+    assert page.frames[0][1]["type"] == "frame"
 
 
-def test_a_drag_on_the_page_is_the_teachers_shot_with_an_aim_line_while_pulling(station):
+def test_a_drag_on_the_page_is_the_teachers_shot_with_an_aim_line_while_pulling(station, page):
     s = station.session
     wait = events_of(s)
-    page = PageClient(station)
-    try:
-        page.wait(lambda: page.frames, what="a first frame")
-        first = page.last()
-        assert first["status"] == "your turn" and first["hint"] == "Drag the bird back and let go"
-        assert first["size"] == [SCREEN_W, SCREEN_H] and any(kind == "c" for kind, _, _ in first["shapes"])
-        bird = s.tablet.screen.bird_px()
-        page.pointer("down", *bird)
-        page.pointer("move", bird[0] - 60.0, bird[1] + 30.0)
-        page.wait(lambda: page.last().get("aim"), what="the aim line while pulling")
-        aim = page.last()["aim"]
-        assert 0.5 < aim["power"] < 0.7 and aim["angle"] > 0 and page.last()["band"]
-        page.pointer("up", bird[0] - 60.0, bird[1] + 30.0)
-        touch = wait("/tablet/touch", source="teacher")[0]
-        assert touch["accepted"] and abs(touch["power"] - aim["power"]) < 1e-3
-        wait("/learner/case_added")
-        page.wait(lambda: not page.last().get("hint") and page.last().get("path"),
-                  what="the flight drawn, the hint gone")
-    finally:
-        page.close()
+    first = page.last()
+    assert first["status"] == "your turn" and first["hint"] == "Drag the bird back and let go"
+    assert first["size"] == [SCREEN_W, SCREEN_H] and any(kind == "c" for kind, _, _ in first["shapes"])
+    bird = s.tablet.screen.bird_px()
+    page.pointer("down", *bird)
+    page.pointer("move", bird[0] - 60.0, bird[1] + 30.0)
+    page.wait(lambda: page.last().get("aim"), what="the aim line while pulling")
+    aim = page.last()["aim"]
+    assert 0.5 < aim["power"] < 0.7 and aim["angle"] > 0 and page.last()["band"]
+    page.pointer("up", bird[0] - 60.0, bird[1] + 30.0)
+    touch = wait("/tablet/touch", source="teacher")[0]
+    assert touch["accepted"] and abs(touch["power"] - aim["power"]) < 1e-3
+    wait("/learner/case_added")
+    page.wait(lambda: not page.last().get("hint") and page.last().get("path"),
+              what="the flight drawn, the hint gone")
 
 
-def test_a_refused_drag_on_the_page_says_why(station):
-    page = PageClient(station)
-    try:
-        page.wait(lambda: page.frames, what="a first frame")
-        page.drag((900.0, 100.0), (-50.0, 20.0))
-        page.wait(lambda: page.last().get("notice") == "Start the drag on the bird", what="the reason")
-        assert station.session.tablet.game.attempt == 0
-    finally:
-        page.close()
+def test_a_refused_drag_on_the_page_says_why(station, page):
+    page.drag((900.0, 100.0), (-50.0, 20.0))
+    page.wait(lambda: page.last().get("notice") == "Start the drag on the bird", what="the reason")
+    assert station.session.tablet.game.attempt == 0
 
 
-def test_bad_messages_are_answered_and_change_nothing(station):
-    page = PageClient(station)
-    try:
-        page.wait(lambda: page.frames, what="a first frame")
-        for raw in ["not json", "[1, 2]", json.dumps({"type": "hack"}),
-                    json.dumps({"type": "pointer", "phase": "down", "x": "1e999", "y": 5}),
-                    json.dumps({"type": "pointer", "phase": "down", "x": 5, "y": 1e308}),
-                    json.dumps({"type": "pointer", "phase": "fly", "x": 5, "y": 5}),
-                    json.dumps({"type": "ack", "seq": True})]:
-            page.ws.send(raw)
-        page.wait(lambda: len(page.errors) == 7, what="seven answers")
-        assert "message: not JSON" in page.errors[0] and "pointer x" in page.errors[3]
-        assert "pointer y: 1e+308 is far off the screen" in page.errors[4] and "pointer phase" in page.errors[5]
-        assert station.tablet_page.rejected == 7 and station.session.drag is None
-        assert station.session.tablet.game.attempt == 0
-    finally:
-        page.close()
+def test_bad_messages_are_answered_and_change_nothing(station, page):
+    for raw in ["not json", "[1, 2]", json.dumps({"type": "hack"}),
+                json.dumps({"type": "pointer", "phase": "down", "x": "1e999", "y": 5}),
+                json.dumps({"type": "pointer", "phase": "down", "x": 5, "y": 1e308}),
+                json.dumps({"type": "pointer", "phase": "fly", "x": 5, "y": 5}),
+                json.dumps({"type": "ack", "seq": True})]:
+        page.ws.send(raw)
+    page.wait(lambda: len(page.errors) == 7, what="seven answers")
+    assert "message: not JSON" in page.errors[0] and "pointer x" in page.errors[3]
+    assert "pointer y: 1e+308 is far off the screen" in page.errors[4] and "pointer phase" in page.errors[5]
+    assert station.tablet_page.rejected == 7 and station.session.drag is None
+    assert station.session.tablet.game.attempt == 0
 
 
 def test_messages_are_checked_field_by_field():
@@ -197,14 +197,9 @@ def test_a_slow_page_is_sent_the_newest_frame_and_catches_up_within_a_second(sta
     slow = PageClient(station, draw_seconds=0.4)
     try:
         slow.wait(lambda: slow.frames, what="a first frame")
-        bird = s.tablet.screen.bird_px()
-        assert s.teacher_drag_start(bird) and s.teacher_drag_end((bird[0] - 100.0, bird[1] + 30.0))
-        page = station.tablet_page
-        deadline = time.monotonic() + 60
-        while not (s.phase == "teacher" and s.tablet.game.phase == "aiming"):
-            assert time.monotonic() < deadline, "the shot never came to rest"
-            time.sleep(0.05)
-        at_rest, newest = time.monotonic(), page.newest_seq
+        shoot(s)
+        until(lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", 60, "the shot at rest")
+        at_rest, newest = time.monotonic(), station.tablet_page.newest_seq
         slow.wait(lambda: slow.frames[-1][1]["seq"] >= newest, timeout=5.0, what="the newest frame")
         caught_up = slow.frames[-1][0] - at_rest
         assert caught_up <= 1.0, f"the slow page caught up only {caught_up:.2f} s after the world came to rest"
@@ -221,12 +216,8 @@ def test_a_page_that_never_draws_gets_one_frame_not_a_flood(station):
     stuck = PageClient(station, draw_seconds=3600)
     try:
         stuck.wait(lambda: stuck.frames, what="a first frame")
-        bird = s.tablet.screen.bird_px()
-        assert s.teacher_drag_start(bird) and s.teacher_drag_end((bird[0] - 100.0, bird[1] + 30.0))
-        deadline = time.monotonic() + 30
-        while station.tablet_page.newest_seq < stuck.frames[0][1]["seq"] + 20:
-            assert time.monotonic() < deadline, "the world did not move"
-            time.sleep(0.05)
+        shoot(s)
+        until(lambda: station.tablet_page.newest_seq >= stuck.frames[0][1]["seq"] + 20, 30, "the world moving")
         assert len(stuck.frames) == 1
     finally:
         stuck.ws.close()
@@ -260,8 +251,7 @@ def test_darwin_is_interrupted_by_a_drag_begun_a_second_and_a_half_into_his_turn
         bird = s.tablet.screen.bird_px()
         page.drag(bird, (-85.0, 40.0))                       # a first case, so he has something to reuse
         wait("/learner/case_revised", timeout=60)
-        while not (s.phase == "teacher" and s.tablet.game.phase == "aiming"):
-            time.sleep(0.02)
+        until(lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", 60, "the teacher's turn")
         with ViserTestClient(station.port) as panel:
             panel.click("Darwin, your turn")
             began = wait("/session/event", event="turn")[0]["_at"]
