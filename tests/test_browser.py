@@ -51,11 +51,8 @@ def browser():
 
 
 @pytest.fixture
-def station(tmp_path):
-    ws = Workstation(port=0, library_path=tmp_path / "library.sqlite", time_scale=1.0,
-                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
-    yield ws
-    ws.stop()
+def station(make_station):
+    return make_station(1.0)
 
 
 def wait(cond, timeout=60.0, what=""):
