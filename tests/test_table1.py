@@ -3,7 +3,6 @@ import csv
 import json
 import statistics
 from itertools import dropwhile, takewhile
-from pathlib import Path
 
 import pytest
 from PIL import Image
@@ -15,7 +14,7 @@ from bench.report import PAPER_LABEL, SHOT_COLUMNS, findings, shown
 from web_tablet.levels import bundled_level_paths
 
 DIRECT = str(bundled_level_paths()[0])
-STRATEGIES = ("adaptive", "knn", "random", "rrelieff", "softnn", "ask")  # unshrunk and f2 are adaptive's kin
+STRATEGIES = ("adaptive", "knn", "random", "rrelieff", "softnn", "ask")  # lwr and f2 are adaptive's kin
 
 
 @pytest.fixture(scope="module")
