@@ -18,7 +18,6 @@ from __future__ import annotations
 import asyncio
 import http
 import json
-import logging
 import math
 import numbers
 import threading
@@ -40,7 +39,6 @@ PAGE = Path(__file__).with_name("tablet_page.html")
 MAX_MESSAGE_BYTES = 1024
 POINTER_PHASES = ("down", "move", "up", "cancel")
 COORD_LIMIT = 2.0        # pointer coordinates within this many screen sizes of the screen
-log = logging.getLogger(__name__)
 
 
 def _hex(rgb) -> str:
@@ -177,7 +175,7 @@ class TabletPage:
         self._stop = asyncio.Event()
         async with serve(self._connection, host, port, process_request=self._http,
                          max_size=MAX_MESSAGE_BYTES, compression=None) as server:
-            self.host, self.port = server.sockets[0].getsockname()[:2]
+            self.port = server.sockets[0].getsockname()[1]
             started.set()
             await self._stop.wait()
 
@@ -221,7 +219,10 @@ class TabletPage:
             if frame is None or not page.drawn or frame[0] == page.sent:
                 continue
             page.sent, page.drawn = frame[0], False
-            await page.ws.send(frame[1])
+            try:
+                await page.ws.send(frame[1])
+            except websockets.ConnectionClosed:
+                return
             self.frames_sent += 1
 
     async def _on_message(self, page: _Page, raw) -> None:
@@ -241,6 +242,8 @@ class TabletPage:
     def _pointer(self, page: _Page, phase: str, px: tuple[float, float]) -> None:
         s = self.session
         if phase == "down":
+            if any(p.dragging for p in self._pages if p is not page):
+                return   # one finger holds the bird at a time, whichever tablet it is on
             page.dragging = True
             s.teacher_drag_start(px)
         elif not page.dragging:
