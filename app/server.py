@@ -18,6 +18,7 @@ import numpy as np
 
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
+from app.memory import Releaser
 from app.motion import MotionPlayer
 from app.pacing import Pacer
 from app.page_files import PageFiles
@@ -144,7 +145,8 @@ class Workstation:
         self.game_windows: dict[int, object] = {}   # each browser's own game window (Tablet view hides it)
         self.scene.screen.on_drag("left")(self._on_drag)
         self.server.on_client_connect(self._on_connect)
-        self.server.on_client_disconnect(lambda client: self.game_windows.pop(client.client_id, None))
+        self.releaser = Releaser()   # a browser's buffers go back to the OS once it leaves
+        self.server.on_client_disconnect(self._on_disconnect)
         self.time_scale = time_scale
         self.frames = 0
         self.frame_seconds: list[float] = []   # caller-thread time per frame, newest last (bounded)
@@ -201,6 +203,10 @@ class Workstation:
     def _on_connect(self, client) -> None:
         self.game_windows[client.client_id] = add_game_window(client.gui, self.tablet_page.port)
         self.set_view(client, teacher=True)
+
+    def _on_disconnect(self, client) -> None:
+        self.game_windows.pop(client.client_id, None)
+        self.releaser.soon()
 
     def set_view(self, client, teacher: bool = False) -> None:
         """Point one browser's camera: the default teacher's view (beside the game window), or square
@@ -308,6 +314,7 @@ class Workstation:
             self.udp.close()
         self.tablet_page.stop()
         self.server.stop()
+        self.releaser.close()
         self.session.close()
         if self.recorder is not None:  # after the session: its last events are delivered first
             self.recorder.close()
