@@ -82,8 +82,9 @@ def open_page(browser, ws, viewport=DESK, touch=False, url=None):
 
 def game_frame(page, ws):
     """The game window's frame (the tablet page inside the teacher's page), once it has drawn."""
-    wait(lambda: any(f"{ws.tablet_page.port}/" in f.url for f in page.frames), what="the game window")
-    frame = next(f for f in page.frames if f"{ws.tablet_page.port}/" in f.url)
+    # Playwright's own wait: its sync API learns of new frames only inside its calls, never while we poll
+    frame = page.wait_for_selector('iframe[title="The tablet"]', state="attached", timeout=60_000).content_frame()
+    frame.wait_for_url(lambda url: f":{ws.tablet_page.port}/" in url, timeout=60_000)   # srcdoc, then the page
     frame.wait_for_function("() => Number(document.body.dataset.seq) > 0", timeout=60_000)
     return frame
 

@@ -302,3 +302,19 @@ def test_the_last_path_is_drawn_faded_only_while_aiming(make_session):
     run_until(s, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming")
     aiming = s.frame().game
     assert aiming.trajectory == [] and len(aiming.previous_path) >= 2
+
+
+def test_a_drag_begun_while_his_finger_pulls_still_stops_him(make_session):
+    """His finger is on the screen, the bird not yet let go: a drag on the bird interrupts him, his drag
+    never reaches the game, and the teacher's drag is the shot (a demonstration)."""
+    s = make_session(turn_after_demo=False, ask_for_help=False)
+    demonstrate(s)
+    run_until(s, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming" and s.worker.wait_idle())
+    touches = []
+    s.subscribe(lambda topic, p: topic == "/tablet/touch" and touches.append(p["source"]))
+    s.start_darwin_turn()
+    run_until(s, lambda: s.body.finger_on_screen(), 10)
+    assert s.phase == "moving" and not touches
+    assert demonstrate(s, pull=(-70.0, 35.0)) is not None, "the bird was the teacher's to pull"
+    run_until(s, lambda: cases(s) == 2 and s.tablet.game.phase == "aiming" and s.phase == "teacher")
+    assert touches == ["teacher"], "his pull was dropped, the teacher's shot played"
