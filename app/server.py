@@ -1,8 +1,10 @@
 """`teachpad serve`: the workstation's viser server. It builds the session (tablet, learner, Darwin),
-the 3D scene and the panel, routes drags on the tablet's screen to the session, and runs the 30 Hz loop:
-tick the session, draw the frame in one `server.atomic()` block, refresh the panel when it changed.
-Binds 127.0.0.1 unless `--host` asks otherwise (viser itself would listen on every interface); every
-request passes app.access first (same origin; off loopback, the token).
+the 3D scene, the panel and the tablet device page (app.tablet_page, on its own port, also shown as the
+game window of the teacher's page), routes drags on the tablet's screen to the session, and runs the
+30 Hz loop: tick the session, draw the frame in one `server.atomic()` block, offer it to the tablet
+pages, refresh the panel when it changed. Binds 127.0.0.1 unless `--host` asks otherwise (viser itself
+would listen on every interface); every request to either server passes app.access first (same
+origin; off loopback, the token).
 """
 from __future__ import annotations
 
@@ -18,11 +20,14 @@ from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
 from app.memory import Releaser
 from app.motion import MotionPlayer
+from app.pacing import Pacer
 from app.page_files import PageFiles
 from app.panel import Panel
 from app.recorder import record_session
 from app.scene import Scene
 from app.session import Session, Settings
+from app.layout import add_game_window
+from app.tablet_page import TabletPage
 from app.serve_cli import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_PORT
 from app.udp import UdpLink
 
@@ -98,13 +103,13 @@ class Workstation:
                  strategy: str | None = None, k: int | None = None, udp_port: int | None = None,
                  udp_peer: tuple[str, int] | None = None, settings: Settings | None = None,
                  time_scale: float = 1.0, logs_dir: Path | None = None, working_folder: Path | None = None,
-                 token=AUTO_TOKEN, udp_sign: bool = False):
+                 token=AUTO_TOKEN, udp_sign: bool = False, tablet_port: int = 0):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
         `logs_dir`: record the session there (app.recorder), None: no recording; the panel may
         read and write files in `working_folder` (default: the current one) and the library's folder;
         `token`: the secret every client must hold (a string), None for none; by default one is made
         when `host` is not loopback; `udp_sign`: the UDP link signs its datagrams with the token and
-        takes only signed ones (app.udp)."""
+        takes only signed ones (app.udp); `tablet_port`: the tablet device page's port (0: any free one)."""
         from learner.core import Learner
         from learner.library import CaseLibrary
         from robot.model import URDF_PATH
@@ -123,10 +128,12 @@ class Workstation:
                                settings=settings, spec_text=spec_text)
         self.recorder = record_session(self.session, logs_dir, room=room) if logs_dir is not None else None
         self.access = Access(token, loopback_only=is_loopback(host))
+        self.tablet_page = TabletPage(self.session, self.access, host, tablet_port)
         self.server = guarded_server(self.access, host, port)
         self.scene = Scene(self.server, room, URDF_PATH)
         self.scene.set_level(self.session.tablet.screen)
         self._level_drawn = self.session.tablet.level
+        self.pacer = Pacer(self.server)
         self.udp = None
         if udp_port is not None:
             self._start_udp(host, udp_port, udp_peer or (DEFAULT_HOST, udp_port + 1),
@@ -135,10 +142,11 @@ class Workstation:
         self._link_at = 0.0
         files = PageFiles(working_folder or Path.cwd(), Path(library_path).resolve().parent)
         self.panel = Panel(self.server, self.session, self.set_view, files)
+        self.game_windows: dict[int, object] = {}   # each browser's own game window (Tablet view hides it)
         self.scene.screen.on_drag("left")(self._on_drag)
-        self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
+        self.server.on_client_connect(self._on_connect)
         self.releaser = Releaser()   # a browser's buffers go back to the OS once it leaves
-        self.server.on_client_disconnect(lambda client: self.releaser.soon())
+        self.server.on_client_disconnect(self._on_disconnect)
         self.time_scale = time_scale
         self.frames = 0
         self.frame_seconds: list[float] = []   # caller-thread time per frame, newest last (bounded)
@@ -159,6 +167,16 @@ class Workstation:
     def token_url(self) -> str:
         """The URL to open: with the token when one is asked for (never shown to any page)."""
         return url_with_token(self.url, self.access.token)
+
+    @property
+    def tablet_url(self) -> str:
+        """The tablet device page: the workstation's host, the page's own port."""
+        return self.url.rsplit(":", 1)[0] + f":{self.tablet_page.port}/"
+
+    @property
+    def tablet_token_url(self) -> str:
+        """The tablet page's URL to open on the tablet, with the token when one is asked for."""
+        return url_with_token(self.tablet_url, self.access.token)
 
     # ---- input ----------------------------------------------------------------------------------
     async def _on_drag(self, event) -> None:
@@ -182,10 +200,24 @@ class Workstation:
         if px is not None:
             self.session.teacher_drag_end(px)
 
+    def _on_connect(self, client) -> None:
+        self.game_windows[client.client_id] = add_game_window(client.gui, self.tablet_page.port)
+        self.set_view(client, teacher=True)
+
+    def _on_disconnect(self, client) -> None:
+        self.game_windows.pop(client.client_id, None)
+        self.releaser.soon()
+
     def set_view(self, client, teacher: bool = False) -> None:
-        """Point one browser's camera: the default teacher's view, or square onto the tablet."""
+        """Point one browser's camera: the default teacher's view (beside the game window), or square
+        onto the 3D tablet (the game window folded away)."""
+        window = self.game_windows.get(client.client_id)
+        if window is not None and teacher:
+            window.expand()
+        elif window is not None:
+            window.minimize()
         if teacher:
-            position, look_at = self.scene.teacher_camera()
+            position, look_at = self.scene.teacher_camera(client.camera.fov, client.camera.aspect or 16 / 10)
             up = (0.0, 0.0, 1.0)
         else:
             position, look_at, up = self.tablet_view(client)
@@ -230,15 +262,20 @@ class Workstation:
 
     # ---- the loop -------------------------------------------------------------------------------
     def frame(self, dt: float) -> None:
-        """One frame: advance the session, draw it, refresh the panel."""
+        """One frame: advance the session, draw it (the 3D scene only when every browser has shown the
+        last one, app.pacing), offer it to the tablet pages, refresh the panel."""
         t0 = time.perf_counter()
         self.session.tick(dt)
         view = self.session.frame()
         if self.session.tablet.level is not self._level_drawn:
             self._level_drawn = self.session.tablet.level
             self.scene.set_level(self.session.tablet.screen)
-        with self.server.atomic():
-            self.scene.draw(view)
+        if not self.pacer.behind():
+            with self.server.atomic():
+                sent = self.scene.draw(view)
+            if sent:
+                self.pacer.sent()
+        self.tablet_page.publish(view)
         self.panel.refresh()
         self._report_link()
         self.frames += 1
@@ -275,6 +312,7 @@ class Workstation:
             self._thread.join(timeout=2.0)
         if self.udp is not None:
             self.udp.close()
+        self.tablet_page.stop()
         self.server.stop()
         self.releaser.close()
         self.session.close()
