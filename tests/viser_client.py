@@ -40,11 +40,15 @@ class ViserTestClient:
 
     def __init__(self, port: int, host: str = "127.0.0.1", timeout: float = 10.0,
                  camera_position=(0.9, 0.0, 0.45), camera_look_at=(0.15, 0.0, 0.0),
-                 token: str | None = None, origin: str | None = None):
+                 token: str | None = None, origin: str | None = None, frame_seconds: float = 0.0):
+        """`frame_seconds`: how long this client takes over each frame it receives (a slow browser)."""
         self.timeout = timeout
+        self.frame_seconds = frame_seconds
+        self.applied: list[tuple[float, dict]] = []   # (time, message) of every message applied, in order
         self.gui: dict[str, dict] = {}        # uuid -> {"type": ..., "props": {...}}
         self.scene: dict[str, dict] = {}      # name -> {"type", "props", "position", "wxyz", "visible"}
         self.camera: dict[str, Any] = {}      # the last camera pose the server asked for
+        self.downloads: dict[str, dict] = {}  # transfer uuid -> {"filename", "parts", "part_count"}
         self.received = 0
         self._cond = threading.Condition()
         self._closed = False
@@ -98,13 +102,20 @@ class ViserTestClient:
         try:
             for frame in self._ws:
                 messages = decode_frame(frame)
+                if self.frame_seconds:
+                    time.sleep(self.frame_seconds)
                 with self._cond:
                     before = dict(self.camera)
+                    now = time.monotonic()
                     for m in messages:
                         self._apply(m)
+                        self.applied.append((now, m))
                     moved = self.camera != before
                     self.received += 1
                     self._cond.notify_all()
+                for m in messages:   # a browser answers localStorage reads in order, after the rest
+                    if m.get("type") == "LocalStorageGetItemRequestMessage":
+                        self.send(vm.LocalStorageGetItemResponseMessage(None, None, m["request_uuid"]))
                 if moved:  # a browser moves its camera as told and reports the new pose back
                     self.send_camera(self.camera.get("position", self.camera_position),
                                      self.camera.get("look_at", self.camera_look_at),
@@ -140,6 +151,10 @@ class ViserTestClient:
             self.scene[m["name"]]["wxyz"] = tuple(m["wxyz"])
         elif kind == "SetSceneNodeVisibilityMessage" and m["name"] in self.scene:
             self.scene[m["name"]]["visible"] = m["visible"]
+        elif kind == "FileTransferStartDownload":
+            self.downloads[m["transfer_uuid"]] = {"filename": m["filename"], "part_count": m["part_count"], "parts": {}}
+        elif kind == "FileTransferPart" and m["transfer_uuid"] in self.downloads:
+            self.downloads[m["transfer_uuid"]]["parts"][m["part_index"]] = bytes(m["content"])
         elif kind == "SetCameraPositionMessage":
             self.camera["position"] = tuple(m["position"])
         elif kind == "SetCameraLookAtMessage":
@@ -181,6 +196,14 @@ class ViserTestClient:
 
     def any_markdown(self, needle: str) -> str | None:
         return next((t for t in self.markdown_texts() if needle in t), None)
+
+    def downloaded(self, filename: str) -> bytes | None:
+        """The content of a finished download the server offered under `filename`."""
+        with self._cond:
+            for d in self.downloads.values():
+                if d["filename"] == filename and len(d["parts"]) == d["part_count"]:
+                    return b"".join(d["parts"][i] for i in range(d["part_count"]))
+        return None
 
     # -- scene --------------------------------------------------------------------------------------
     def node(self, name: str) -> dict | None:
