@@ -10,7 +10,7 @@ the chunk and hands it to the OS) every `FLUSH_INTERVAL_S`, half the one second 
 late wake-up of the thread under load still keeps the promise; and right after every event that changes
 the case library (`is_library_event`): `record()` of such an event returns once it is in the file, so it
 survives a crash of the process. The writer then fsyncs the file (the caller does not wait for that:
-under load a fsync took up to 0.3 s, and the session's events wait behind it), so a power cut loses at
+under load a fsync takes tens of milliseconds, and the session's thread would wait behind it), so a power cut loses at
 most the library events of those milliseconds from the recording, which recovery then takes from the
 SQLite library (WAL, synchronous=FULL: every committed case is on disk). `close()` finishes the file (summary, indexes, footer); it runs at exit and on
 SIGTERM/SIGINT. While a file is being written it holds an exclusive `flock`, so the recovery of unfinished

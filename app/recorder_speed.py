@@ -24,6 +24,7 @@ from pathlib import Path
 
 FRAME_HZ = 30.0
 STATE_EVERY = 3  # state packets at 10 Hz
+STREAM_RATE = FRAME_HZ * (2 + 1 / STATE_EVERY)  # stream messages per second: joint states, /tf, states
 KILL_RUNS = 5
 STATE_XML = ("<state seq='{seq}' time='1.0' level='01-direct' levelIndex='0' attempt='1' score='0' birdsLeft='3' "
              "pigsLeft='2' phase='aiming'><slingshot x='-8.0' y='-2.5' anchorX='-8.15' anchorY='-1.7'/><birds>"
@@ -106,11 +107,15 @@ def section():
 
         runs = [kill9_loss(Path(d) / f"killed{i}.mcap", seed=i) for i in range(KILL_RUNS)]
         lost = sorted(r["lost_s"] for r in runs)
-        out += [Measurement(sec, f"kill -9: time lost, median of {KILL_RUNS} kills", statistics.median(lost) * 1e3,
-                            "ms", target="<= 1000 ms", note=f"worst {lost[-1] * 1e3:.0f} ms; "
+        stream = sorted(r["stream_lost_s"] for r in runs)
+        out += [Measurement(sec, f"kill -9: stream lost, median of {KILL_RUNS} kills", statistics.median(stream) * 1e3,
+                            "ms", target="<= 1000 ms", note=f"worst {stream[-1] * 1e3:.0f} ms; "
                             f"{sum(r['lost_messages'] for r in runs)} of {sum(r['sent'] for r in runs)} stream "
                             f"messages, {sum(r['events_lost'] for r in runs)} of {sum(r['events'] for r in runs)} "
                             "library events (cases, revisions, trials, fits, specs, clears) lost"),
+                Measurement(sec, "kill -9: wall time from the last message kept to the kill, median",
+                            statistics.median(lost) * 1e3, "ms", note=f"worst {lost[-1] * 1e3:.0f} ms; it also "
+                            "counts time the child was not running at all (nothing recorded then, nothing lost)"),
                 Measurement(sec, "kill -9: recovery of the killed file", statistics.median(
                     r["recover_s"] for r in runs) * 1e3, "ms")]
 
@@ -167,8 +172,10 @@ while True:
 
 def kill9_loss(path: Path, seed: int | None = None) -> dict:
     """Run a recording subprocess at the app's rates (a library event of every kind in turn, one every
-    2 s), kill -9 it 3-8 s in, recover, measure the loss: stream time, and library events whose record()
-    had returned."""
+    2 s), kill -9 it 3-8 s in, recover, measure the loss: the stream messages lost, as seconds of the
+    stream at its rates (`stream_lost_s`), the wall time from the last message kept to the last one
+    recorded (`lost_s`: on a loaded machine it also holds time the child was not scheduled at all), and
+    library events whose record() had returned."""
     from app.log_reader import read_log, recover
     from app.recorder import is_library_event
 
@@ -192,8 +199,9 @@ def kill9_loss(path: Path, seed: int | None = None) -> dict:
     recorded = {m.payload.get("bench_n") for m in got.log_messages() if is_library_event(m.topic, m.payload)}
     streamed = sent_frames * 2 + -(-sent_frames // STATE_EVERY)  # joint states and /tf, state packets
     in_file = sum(1 for m in got.log_messages({"/robot/joint_states", "/tf", "/tablet/state"}))
-    return {"lost_s": max(0.0, (sent_t - recovered_t) / 1e9), "sent": streamed,
-            "lost_messages": max(0, streamed - in_file), "events": events,
+    lost_messages = max(0, streamed - in_file)
+    return {"lost_s": max(0.0, (sent_t - recovered_t) / 1e9), "sent": streamed, "lost_messages": lost_messages,
+            "stream_lost_s": lost_messages / STREAM_RATE, "events": events,
             "events_lost": len(set(range(1, events + 1)) - recorded), "recover_s": recover_s,
             "recovered": report.recovered}
 

@@ -146,7 +146,7 @@ LIBRARY_EVENTS = [("/learner/case_added", None), ("/learner/case_revised", None)
 
 
 @pytest.mark.parametrize("name,payload", LIBRARY_EVENTS, ids=[n + (" clear" if p else "") for n, p in LIBRARY_EVENTS])
-def test_library_event_is_on_disk_when_record_returns(tmp_path, monkeypatch, name, payload):
+def test_library_event_is_in_the_file_when_record_returns_then_fsynced(tmp_path, monkeypatch, name, payload):
     import os
 
     path = tmp_path / "live.mcap"
