@@ -33,7 +33,8 @@ from app.udp import UdpLink
 
 FRAME_HZ = 30.0
 PANEL_FREE_SHARE = 0.6   # of a landscape view's width left of the "large" control panel (420 px of ~1100)
-LANDSCAPE_ASPECT = 1.2   # narrower views (phones upright) get the panel as a bottom sheet
+LANDSCAPE_ASPECT = 1.2   # narrower views (phones upright) get the panel at the bottom
+PANEL_FREE_TOP = 0.45    # of an upright view's height above the panel (it rises to about half the height)
 log = logging.getLogger(__name__)
 TASK = "slingshot"
 LINK_REPORT_S = 1.0     # the UDP link's counters reach the panel and the recording at most this often
@@ -227,13 +228,15 @@ class Workstation:
             client.camera.look_at = tuple(look_at)
 
     def tablet_view(self, client):
-        """The tablet view's camera for this browser, the control panel's side kept clear in a
-        landscape view. The aspect is what the browser reports; its pixel width is not a page width
-        (viser lowers the render resolution when frames are slow), so the panel's share is fixed."""
+        """The tablet view's camera for this browser, the control panel's part kept clear: its side in
+        a landscape view, the bottom in an upright one. The aspect is what the browser reports; its
+        pixel width is not a page width (viser lowers the render resolution when frames are slow), so
+        the panel's share is fixed."""
         cam = client.camera
         aspect = cam.aspect or 4 / 3
-        visible = PANEL_FREE_SHARE if aspect >= LANDSCAPE_ASPECT else 1.0
-        return tablet_space.camera_square_onto(self.scene.pose, cam.fov, aspect, visible)
+        if aspect >= LANDSCAPE_ASPECT:
+            return tablet_space.camera_square_onto(self.scene.pose, cam.fov, aspect, visible=PANEL_FREE_SHARE)
+        return tablet_space.camera_square_onto(self.scene.pose, cam.fov, aspect, visible_top=PANEL_FREE_TOP)
 
     def _start_udp(self, host: str, port: int, peer: tuple[str, int], key: bytes | None) -> None:
         from web_tablet.packets import parse_touch_packet

@@ -59,16 +59,19 @@ def ray_to_px(pose: TabletPose, camera_position, through) -> tuple[float, float]
 
 
 def camera_square_onto(pose: TabletPose, fov: float, aspect: float = 4 / 3,
-                       visible: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                       visible: float = 1.0, visible_top: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A camera square onto the screen, far enough that the whole screen is in view: position,
-    look-at, up. `fov` is the vertical field of view, `aspect` width / height, and `visible` the share
-    of the view's width left of the control panel: the camera slides along the screen so that the
-    screen sits there, not under the panel."""
+    look-at, up. `fov` is the vertical field of view, `aspect` width / height, `visible` the share
+    of the view's width left of the control panel (a landscape view) and `visible_top` the share of
+    its height above it (an upright phone's, where the panel is at the bottom): the camera slides
+    along the screen so that the screen sits there, not under the panel."""
     w, h = pose.screen_size
     tan_v = math.tan(fov / 2)
     tan_h = aspect * tan_v
-    distance = 0.5 * max(h / tan_v, w / (tan_h * visible)) * 1.05
+    distance = 0.5 * max(h / (tan_v * visible_top), w / (tan_h * visible)) * 1.05
     right = pose.rotation[:, 0]  # screen u: the view's right when square onto it
-    look_at = pose.center + (1.0 - visible) * distance * tan_h * right
-    up = -pose.rotation[:, 1]  # screen top
+    down = pose.rotation[:, 1]   # screen v: the view's down
+    look_at = (pose.center + (1.0 - visible) * distance * tan_h * right
+               + (1.0 - visible_top) * distance * tan_v * down)
+    up = -down  # screen top
     return look_at + distance * pose.normal, look_at, up

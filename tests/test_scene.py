@@ -120,14 +120,17 @@ def _project(position, look_at, up, fov, aspect, point):
     return (p @ right) / (z * aspect * math.tan(fov / 2)), (p @ true_up) / (z * math.tan(fov / 2))
 
 
-@pytest.mark.parametrize("aspect, visible", [(4 / 3, 1.0), (16 / 9, 0.62), (1.0, 0.5)])
-def test_tablet_view_shows_the_whole_screen_left_of_the_panel(aspect, visible):
+@pytest.mark.parametrize("aspect, visible, top", [(4 / 3, 1.0, 1.0), (16 / 9, 0.62, 1.0), (1.0, 0.5, 1.0),
+                                                  (390 / 844, 1.0, 0.45), (0.75, 1.0, 0.45)])
+def test_tablet_view_shows_the_whole_screen_clear_of_the_panel(aspect, visible, top):
+    """Left of the panel in a landscape view, above it in an upright one."""
     pose, fov = default_scene().tablet, math.radians(50)
-    position, look_at, up = tablet_space.camera_square_onto(pose, fov, aspect, visible)
+    position, look_at, up = tablet_space.camera_square_onto(pose, fov, aspect, visible, top)
     corners = [tablet_space.px_to_world(pose, px) for px in [(0, 0), (SCREEN_W, 0), (0, SCREEN_H), (SCREEN_W, SCREEN_H)]]
     xy = np.array([_project(position, look_at, up, fov, aspect, c) for c in corners])
-    assert np.all(np.abs(xy[:, 1]) <= 1.0)
+    assert xy[:, 1].max() <= 1.0 and xy[:, 1].min() >= 1.0 - 2 * top - 1e-9
     assert xy[:, 0].min() >= -1.0 and xy[:, 0].max() <= -1.0 + 2 * visible + 1e-9
     top_left, bottom_left = xy[0], xy[2]
     assert top_left[1] > bottom_left[1]                  # the screen's top is up in the view
     assert np.isclose(xy[:, 0].mean(), -1.0 + visible)  # centred in the free part of the view
+    assert np.isclose(xy[:, 1].mean(), 1.0 - top)
