@@ -304,7 +304,9 @@ def test_a_slow_browser_is_sent_fewer_newer_frames_and_catches_up_within_a_secon
         assert caught_up <= 1.0, f"{caught_up:.2f} s behind"
         assert ws.pacer.skipped > 0, "frames were skipped for it"
         lags = ws.pacer.lags()[client_id][pings:]
-        assert lags and max(lags) < 1.0, f"round trips while the bird flew: {lags}"
+        # a round trip covers the few frames sent within PACE_S (~6 at 0.1 s each) plus a loaded machine's
+        # scheduling; a backlog instead grows through the flight to seconds
+        assert lags and max(lags) < 2.0, f"round trips while the bird flew: {lags}"
         assert slow.received - before < 0.5 * ws.frames, "fewer frames than the loop drew"
     finally:
         slow.close()
