@@ -23,8 +23,9 @@ def _start(tmp_path, *extra):
 
 
 def _url(proc, timeout=60.0, until=None) -> str:
-    """The printed loopback URL; with `until` (a regex), also every line up to one it finds (in `proc.lines`)."""
-    found = {}
+    """The printed loopback URL; with `until` (a regex), also every line up to one it finds (in `proc.lines`).
+    The output is read on to the end (in `proc.lines` too): a server whose pipe filled would block."""
+    found, done = {}, threading.Event()
     proc.lines = []
 
     def read():
@@ -34,11 +35,11 @@ def _url(proc, timeout=60.0, until=None) -> str:
             if m:
                 found.setdefault("url", m.group(1))
             if "url" in found and (until is None or re.search(until, line)):
-                return
+                done.set()
+        done.set()
 
-    t = threading.Thread(target=read, daemon=True)
-    t.start()
-    t.join(timeout)
+    threading.Thread(target=read, daemon=True).start()
+    done.wait(timeout)
     assert "url" in found, "no URL printed"
     return found["url"]
 
@@ -109,7 +110,10 @@ def test_serve_on_the_network_prints_the_token_url_and_its_qr_code(tmp_path):
         with ViserTestClient(port, token=token) as client:
             client.gui_uuid("Darwin, your turn")
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=90) == 0   # the shutdown, on a machine loaded by other work
+        try:
+            assert proc.wait(timeout=90) == 0, "".join(proc.lines[-20:])  # on a machine loaded by other work
+        except subprocess.TimeoutExpired:
+            raise AssertionError("no exit 90 s after Ctrl-C; its last output:\n" + "".join(proc.lines[-20:]))
     finally:
         if proc.poll() is None:
             proc.kill()
