@@ -16,6 +16,7 @@ import numpy as np
 
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
+from app.memory import Releaser
 from app.motion import MotionPlayer
 from app.page_files import PageFiles
 from app.panel import Panel
@@ -136,6 +137,8 @@ class Workstation:
         self.panel = Panel(self.server, self.session, self.set_view, files)
         self.scene.screen.on_drag("left")(self._on_drag)
         self.server.on_client_connect(lambda client: self.set_view(client, teacher=True))
+        self.releaser = Releaser()   # a browser's buffers go back to the OS once it leaves
+        self.server.on_client_disconnect(lambda client: self.releaser.soon())
         self.time_scale = time_scale
         self.frames = 0
         self.frame_seconds: list[float] = []   # caller-thread time per frame, newest last (bounded)
@@ -273,6 +276,7 @@ class Workstation:
         if self.udp is not None:
             self.udp.close()
         self.server.stop()
+        self.releaser.close()
         self.session.close()
         if self.recorder is not None:  # after the session: its last events are delivered first
             self.recorder.close()
