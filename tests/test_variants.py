@@ -3,6 +3,7 @@ pigs, materials and pull area as their level, and honest about the variants they
 property is re-checked on the written file with the game itself, not taken from the generator's word."""
 import json
 import math
+import re
 from collections import Counter
 
 import pytest
@@ -102,6 +103,16 @@ def test_platforms_are_raised_with_what_stands_on_them():
     assert 0 < rise <= 0.8
     # the tower on the platform (its pig is pig2) rose with it
     assert variant.level.pigs[2].y - original.pigs[2].y == pytest.approx(rise, abs=DRIFT)
+
+
+def test_a_description_tells_stacked_structures_apart_and_only_moves_that_show(shared_dir):
+    # two towers on platforms, one above the other at the same x
+    path = shared_dir / "levels" / "sciencebirds" / "ChathuraT__deceptive_level_generator_for_angry_birds" / "145751_145752.xml"
+    variant = make_variant(Layout(load_level(path)), 1, 3, Options(mirror=True, raise_platforms=0.5))
+    assert variant.level is not None, variant.reason
+    labels = [m.rsplit(": ", 1)[0] for m in variant.moves if m != "spacing mirrored"]
+    assert len(labels) == 2 and labels[0] != labels[1]
+    assert not [m for m in variant.moves if re.search(r"[+-]0\.00 (units|up)", m)]
 
 
 def test_a_variant_that_cannot_be_made_says_why(shared_dir, tmp_path):

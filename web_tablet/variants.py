@@ -53,6 +53,7 @@ DRIFT = 0.1  # most units an object may move while the variant settles or rests
 TURN_DEG = 5.0  # most degrees a non-round object may turn meanwhile
 REST_SECONDS = 2.0  # the variant is watched at rest this long after settling
 MIN_MOVE = 0.3  # a variant moves some group at least this far
+SHOWN = 0.005  # the least move a variant's description tells (it prints units to two decimals)
 VIEW_TOLERANCE = 1e-6  # the view's left, top (world units) and scale (pixels per unit), relative
 
 
@@ -207,8 +208,15 @@ def _label(objects, members) -> str:
         return f"{tid} ({o.material + ' ' if o.material else ''}{o.type} at x={o.x:.2f})"
     kinds = Counter(objects[i][1].kind for i in members)
     parts = [f"{kinds[k]} {k}{'s' if kinds[k] > 1 else ''}" for k in ("block", "pig", "tnt") if kinds[k]]
-    lo, hi = (f"{f(objects[i][1].x for i in members):.2f}" for f in (min, max))
-    return f"the {' and '.join(parts)} at x={lo}" + (f"..{hi}" if hi != lo else "")
+    return f"the {' and '.join(parts)} at " + ", ".join(
+        _span(axis, [getattr(objects[i][1], axis) for i in members]) for axis in ("x", "y"))
+
+
+def _span(axis: str, values: list[float]) -> str:
+    """`x=1.00..2.50`, or `x=1.00` when all are the same: with both axes, structures stacked one above
+    the other (same x) are told apart."""
+    lo, hi = f"{min(values):.2f}", f"{max(values):.2f}"
+    return f"{axis}={lo}" + (f"..{hi}" if hi != lo else "")
 
 
 def clusters(boxes: list[Box], gap: float) -> list[list[int]]:
@@ -533,7 +541,7 @@ def check(layout: Layout, level: Level) -> tuple[Level, dict] | tuple[str, str]:
 def describe(layout: Layout, plan: Plan, opts: Options) -> list[str]:
     """What a candidate moves, unit by unit, and each group moved along its platform."""
     def text(dx, dy):
-        return f"{dx:+.2f} units sideways" + (f", {dy:+.2f} up" if abs(dy) > 1e-9 else "")
+        return f"{dx:+.2f} units sideways" + (f", {dy:+.2f} up" if abs(dy) >= SHOWN else "")
 
     out = ["spacing mirrored"] if opts.mirror else []
     for u in layout.units:
@@ -541,7 +549,7 @@ def describe(layout: Layout, plan: Plan, opts: Options) -> list[str]:
         out.append(f"{u.label}: {text(*move)}")
         for g in (g for sliders in u.sliders(layout).values() for g in sliders):
             own = (plan.groups[g][0] - move[0], plan.groups[g][1] - move[1])
-            if math.hypot(*own) > 1e-9:
+            if math.hypot(*own) >= SHOWN:
                 out.append(f"{layout.groups[g].label}: {text(*own)} along its platform")
     return out
 
