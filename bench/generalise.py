@@ -27,7 +27,8 @@ DEFAULT_STRATEGIES = ("adaptive", "knn", "random")  # the paper's robots A, B, C
 
 
 def cpu_seconds() -> float:
-    """CPU time of this process and of its finished children (the pool's workers), user and system."""
+    """CPU time of this process and of its finished children (the pool's workers), user and system; a
+    Dask cluster's workers are not counted."""
     own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
@@ -85,7 +86,9 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     oracle = [q["log_score"] for per_variant in finished[:len(oracle_tasks)] for q in per_variant]
     done = finished[len(oracle_tasks):]
     meta = {"teacher": teacher, "seeds": seeds, "seed_list": list(range(seeds)), "command": command,
-            "seconds": time.perf_counter() - t0, "cpu_seconds": cpu_seconds() - cpu0, "machine": machine_text(), "levels": [s.level for s in usable],
+            "seconds": time.perf_counter() - t0, "cpu_seconds": cpu_seconds() - cpu0,
+            "cpu_counts": "this process only, not the Dask cluster's workers" if dask_address
+            else "this process and its workers", "machine": machine_text(), "levels": [s.level for s in usable],
             "variant_sets": sets, "tuning_levels": tuning_levels, "tuning_run": tuning_run,
             "tuning_note": tuning_note(params), "specs": spec_names(specs), "variants": variants,
             "test_variants": test_variants, "queries": queries, "cap": cap, "reach": reach_text(done),

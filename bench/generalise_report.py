@@ -160,8 +160,8 @@ def markdown(results: list[R.JobResult], meta: dict) -> str:
     base_names = list(dict.fromkeys(a for r in results for a in r.demonstrations))
     lines = [f"# Generalisation: {meta['teacher']} teacher, {meta['seeds']} seed(s)", "",
              f"Command: `{shown_command(meta['command'])}`  ",
-             f"Wall time: {meta['seconds']:.0f} s, CPU time {meta['cpu_seconds']:.0f} s (this process and its "
-             f"workers), on {meta['machine']}  ",
+             f"Wall time: {meta['seconds']:.0f} s, CPU time {meta['cpu_seconds']:.0f} s ({meta['cpu_counts']}), "
+             f"on {meta['machine']}  ",
              f"Seeds: {', '.join(map(str, meta['seed_list']))}; jobs: {len(results)}  ",
              f"Feature specs: {spec_text(meta)}", ""]
     lines += levels_section(meta)

@@ -5,6 +5,8 @@ import contextlib
 import csv
 import io
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -13,6 +15,7 @@ from PIL import Image
 import bench.protocol as protocol
 from app.cli import main
 from bench import unseen
+from bench.generalise import cpu_seconds
 from bench.protocol import run_job
 from bench.tuning import TUNING_LEVELS
 from learner.core import Learner
@@ -67,6 +70,7 @@ def test_report_csv_and_plots(tiny):
     root, summary = tiny
     out = root / "out"
     text = (out / "report.md").read_text()
+    assert summary["run"]["cpu_seconds"] > 0 and "(this process and its workers)" in text
     for heading in ("## Levels and their variants", "## Unseen variants", "## Unseen levels",
                     "### Paired by seed", "## The teacher and the upper limit", "## Demonstrations needed (H2)",
                     "## Findings"):
@@ -84,6 +88,14 @@ def test_report_csv_and_plots(tiny):
             assert im.format == "PNG" and im.size[0] > 300
     files = summary["run"]["variant_files"]
     assert all(len(files[n]["train"]) == 1 and len(files[n]["test"]) == 1 for n in ("01-direct", "02-tower"))
+
+
+def test_cpu_time_counts_the_workers_that_finished():
+    """The run's CPU time includes its pool's workers: a child that spins counts once it has ended."""
+    before = cpu_seconds()
+    subprocess.run([sys.executable, "-c", "import time\nt = time.process_time()\n"
+                    "while time.process_time() - t < 0.3: pass"], check=True)
+    assert cpu_seconds() - before >= 0.25
 
 
 def test_the_learner_is_never_shown_a_test_variant(tiny, monkeypatch):
