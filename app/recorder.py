@@ -6,9 +6,13 @@ version, learner settings).
 
 Crash safety, as measured in the project's MCAP notes: mcap's writer keeps a whole chunk in memory, so a
 killed process would lose everything since the last chunk. One writer thread therefore flushes (closes
-the chunk and writes it) at least once a second, and right after every event that changes the case
-library; `record()` of such an event returns only once it is on disk (in the OS cache, so it survives the
-process, not a power cut). `close()` finishes the file (summary, indexes, footer); it runs at exit and on
+the chunk and hands it to the OS) every `FLUSH_INTERVAL_S`, half the one second a kill may cost, so a
+late wake-up of the thread under load still keeps the promise; and right after every event that changes
+the case library (`is_library_event`): `record()` of such an event returns once it is in the file, so it
+survives a crash of the process. The writer then fsyncs the file (the caller does not wait for that:
+under load a fsync took up to 0.3 s, and the session's events wait behind it), so a power cut loses at
+most the library events of those milliseconds from the recording, which recovery then takes from the
+SQLite library (WAL, synchronous=FULL: every committed case is on disk). `close()` finishes the file (summary, indexes, footer); it runs at exit and on
 SIGTERM/SIGINT. While a file is being written it holds an exclusive `flock`, so the recovery of unfinished
 logs at start (`app.log_reader.recover_unfinished`) never touches a live recording.
 """
@@ -44,11 +48,17 @@ except ImportError:  # pragma: no cover - not POSIX
 
 log = logging.getLogger(__name__)
 
-FLUSH_INTERVAL_S = 1.0
+FLUSH_INTERVAL_S = 0.5
 CHUNK_SIZE = 1024 * 1024
-LIBRARY_EVENT_WAIT_S = 5.0  # a library-changing record() waits at most this long for the disk
+SLOW_DISK_S = 5.0  # a library event not in the file after this long is worth a warning (and still waited for)
 _STOP = object()
-LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revised")
+LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revised")  # read back from SQLite
+
+
+def is_library_event(name: str, payload: dict) -> bool:
+    """Does this message record a change of the case library (flushed at once, then fsynced)? The topics
+    so marked in `app.recorder_topics`, and the session's library actions (clear, new, open)."""
+    return topic(name).library_changing or (name == "/session/event" and payload.get("event") == "library")
 
 
 @dataclass(frozen=True)
@@ -107,6 +117,7 @@ class Recorder:
         self.flush_interval_s = flush_interval_s
         self.error: BaseException | None = None
         self.flushes = 0
+        self.fsyncs = 0  # library events pushed to the disk
         self.messages = 0
         self._tally = Tally()
         self.before_close: list = []  # callables run by close() while recording is still possible
@@ -146,10 +157,9 @@ class Recorder:
 
     def record(self, name: str, payload: dict, publish_time_ns: int | None = None) -> bool:
         """Log `payload` on topic `name`. Returns False (and drops it) once the recorder is closed or failed.
-        A library-changing topic returns once the message is flushed to the file."""
-        t = topic(name)
+        A library event (`is_library_event`) returns once it is in the file (the fsync follows)."""
         data = encode(payload)
-        done = threading.Event() if t.library_changing else None
+        done = threading.Event() if is_library_event(name, payload) else None
         with self._lock:  # one lock: log times are increasing in queue order, hence in file order
             if self._closed or self.error is not None:
                 return False
@@ -159,18 +169,30 @@ class Recorder:
             self._queue.put((name, log_time, publish_time_ns or log_time, data, None if metrics else done))
             if metrics is not None:
                 self._queue.put(("/learner/metrics", log_time, log_time, encode(metrics), done))
-        if done is not None and not done.wait(LIBRARY_EVENT_WAIT_S):
-            log.warning("recorder: %s not on disk after %.0f s", name, LIBRARY_EVENT_WAIT_S)
+        if done is not None:
+            self._wait_for_disk(done, name)
         return True
 
-    def sync(self, timeout: float = LIBRARY_EVENT_WAIT_S) -> bool:
-        """Return once everything recorded so far is flushed to the file (False: not within `timeout`)."""
+    def sync(self) -> bool:
+        """Return once everything recorded so far is in the file (False: the writer has stopped or failed)."""
         done = threading.Event()
         with self._lock:
             if self.error is not None or not self._thread.is_alive():
                 return False
             self._queue.put(("sync", done))
-        return done.wait(timeout)
+        self._wait_for_disk(done, "everything recorded")
+        return self.error is None
+
+    def _wait_for_disk(self, done: threading.Event, what: str) -> None:
+        """Wait until the writer has `what` in the file, however slow the disk is, but not beyond the
+        writer's life (it wakes every waiter when it stops or fails); say so when it takes long."""
+        waited = 0.0
+        while not done.wait(1.0):
+            waited += 1.0
+            if not self._thread.is_alive():
+                return
+            if waited == SLOW_DISK_S:
+                log.warning("recorder: %s not in the file after %.0f s; still waiting", what, waited)
 
     def attach(self, attachment: Attachment) -> None:
         """Add an attachment now (written at once, outside chunks)."""
@@ -226,10 +248,12 @@ class Recorder:
                         self._write_attachment(item[1], item[2])
                     else:
                         self._write_message(*item[:4])
-                        if item[4] is not None:
+                        if item[4] is not None:  # a library event: in the file, then on the disk
                             self._flush()
                             last_flush, pending = time.monotonic(), False
                             item[4].set()
+                            os.fsync(self._file.fileno())
+                            self.fsyncs += 1
                 if pending and time.monotonic() - last_flush >= self.flush_interval_s:
                     self._flush()
                     last_flush, pending = time.monotonic(), False
@@ -255,6 +279,7 @@ class Recorder:
                 item[4].set()
 
     def _flush(self) -> None:
+        """Close the open chunk and hand it to the OS."""
         self._writer.flush()
         self.flushes += 1
 
@@ -364,7 +389,9 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     snapshot = library_snapshot(learner.library)
     if snapshot is not None:
         attachments.append(Attachment(LIBRARY_ATTACHMENT, snapshot, "application/json"))
-    recorder = start_recording(logs_dir, session_id, metadata={"learner": learner_metadata(learner)},
+    # the session's id names the recording too: its cases carry it (provenance), so recovery can tell them
+    recorder = start_recording(logs_dir, session_id or session.session_id,
+                               metadata={"learner": learner_metadata(learner)},
                                attachments=attachments, recover=recover, shutdown_handlers=False)
     urdf = URDF_PATH.read_bytes()
     recorder.record("/robot_description", robot_description(urdf))
@@ -375,12 +402,25 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
         "library": str(learner.library.path), "cases": learner.library.count(None)}})
     placement = (room.robot_rotation, room.robot_position) if room is not None else None
     stream = RobotStream(recorder, RobotTransforms(torso_in_world=placement) if placement else None)
-    # the session announced its first mode before anyone listened: record where it stands now
+    # the session announced its first mode, and settled the shots a stop left in flight, before anyone
+    # listened: record where it stands now
     mode = {"mode": session.mode, "level": session.level_name, "level_index": session.level_index,
             "strategy": learner.strategy, "k": learner.k}
-    attach_recorder(session, recorder, stream, first_events=[("/session/mode", mode)])
+    attach_recorder(session, recorder, stream, first_events=[("/session/mode", mode)] + _in_flight_events(session))
     recorder.before_close.append(lambda: _complete_from_library(recorder))
     return recorder
+
+
+def _in_flight_events(session) -> list[tuple[str, dict]]:
+    """What the session's start did with the shots an earlier stop left in flight (`app.inflight`)."""
+    events = []
+    for settled in getattr(session, "in_flight", []):
+        events.append(("/session/event", {"event": "in_flight", "details": {
+            "case_id": settled.case_id, "replayed": settled.result_xml is not None, "why": settled.why}}))
+        if settled.result_xml is not None:
+            events.append(("/learner/case_revised", {"case_id": settled.case_id, "outcome": {"score": None},
+                                                     "result_xml": settled.result_xml, "replayed": True}))
+    return events
 
 
 def _complete_from_library(recorder: Recorder) -> None:
