@@ -181,7 +181,10 @@ class PointSetColumn(Column):
             rows = [rows]
             counts = self._counts[rows]
         width = int(counts.max()) if len(counts) else 0
-        return PointSets(self._planes[:, :width, rows], counts)
+        planes = self._planes[:, :width]
+        # rows by index: one contiguous copy (a fancy index lays it out case by case, and every metric
+        # operation then strides across it, ~10x slower); a slice stays a view
+        return PointSets(planes[:, :, rows] if isinstance(rows, slice) else np.take(planes, rows, axis=2), counts)
 
     def value(self, row: int):
         return [tuple(map(float, p)) for p in self._p[row, :self._counts[row]]]

@@ -225,28 +225,33 @@ def _chamfer_sums(A, B, na, nb, scale: float, sum_a, sum_b) -> None:
     """Add to sum_a (sum_b) each row's a (b) points' distances to the nearest point of the other set,
     capped at `scale`, for a block of rows: the squared distances of every a slot to every b slot at
     once (wa, wb, rows), the nearest taken on the squares (sqrt is monotonic: the same value, fewer
-    roots); padded slots are NaN and drop out through fmin, which ignores NaN. The sums run slot by
-    slot, so a row's distance does not depend on the rows computed beside it."""
+    roots); padded slots are NaN and drop out through fmin, which ignores NaN."""
     d2 = np.subtract(B[0][None], A[0][:, None])
     np.multiply(d2, d2, out=d2)
     for axis in range(1, A.shape[0]):
         t = np.subtract(B[axis][None], A[axis][:, None])
         np.multiply(t, t, out=t)
         np.add(d2, t, out=d2)
-    d2 = np.broadcast_to(d2, d2.shape[:2] + sum_a.shape)
     for axis, counts, total in ((1, na, sum_a), (0, nb, sum_b)):
         nearest = np.fmin.reduce(d2, axis=axis, initial=np.inf)
         np.sqrt(nearest, out=nearest)
         np.minimum(nearest, scale, out=nearest)
-        for i in range(len(nearest)):
-            total += np.where(i < counts, nearest[i], 0.0)
+        np.multiply(nearest, np.arange(len(nearest))[:, None] < counts, out=nearest)   # slots past the count: 0
+        total += _slot_sums(nearest)
+
+
+def _slot_sums(x: np.ndarray) -> np.ndarray:
+    """Column sums of x (slots, rows), added slot after slot, so a row's sum has the same bits whatever
+    rows are beside it. numpy adds along axis 0 of a 2-D array row after row, but a single column is
+    summed as a 1-D array, pairwise (other bits from 8 slots on); accumulate is always sequential."""
+    return np.add.reduce(x, axis=0) if x.shape[1] > 1 else np.add.accumulate(x, axis=0)[-1]
 
 
 def _pointset_rows(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
     """Row blocks of POINTSET_BLOCK, each a few float32 vector operations over all point slot pairs."""
     na, nb = np.asarray(a.counts), np.asarray(b.counts)
     n = max(len(na), len(nb))
-    na, nb = np.broadcast_to(na, n), np.broadcast_to(nb, n)
+    na, nb = (c if len(c) == n else np.broadcast_to(c, n) for c in (na, nb))
     width_a, width_b = int(na.max(initial=0)), int(nb.max(initial=0))
     A, B = a.planes[:, :width_a], b.planes[:, :width_b]
     sum_a, sum_b = np.zeros(n, np.float32), np.zeros(n, np.float32)
@@ -254,10 +259,10 @@ def _pointset_rows(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
         block = slice(lo, lo + POINTSET_BLOCK)
         _chamfer_sums(A if A.shape[2] == 1 else A[:, :, block], B if B.shape[2] == 1 else B[:, :, block],
                       na[block], nb[block], scale, sum_a[block], sum_b[block])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        d = 0.5 * (sum_a / na + sum_b / nb) / scale
-    d = np.where((na == 0) | (nb == 0), 1.0, d)
-    return np.where((na == 0) & (nb == 0), 0.0, d).astype(np.float64)
+    d = 0.5 * (sum_a / np.maximum(na, 1) + sum_b / np.maximum(nb, 1)) / scale   # an empty side: set below
+    d[(na == 0) | (nb == 0)] = 1.0
+    d[(na == 0) & (nb == 0)] = 0.0
+    return d
 
 
 def pointset_pairwise(a: PointSets, b: PointSets, scale=1.0):

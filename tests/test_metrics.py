@@ -112,6 +112,22 @@ def test_pointset_handles_different_counts():
     assert d[0] < d[1]
 
 
+def test_pointset_row_has_the_same_bits_alone_and_among_others():
+    """Retrieval scores a few cases exactly where a full scan scores all: a case's distance must not
+    depend on the rows computed beside it (up to 12 points: past the 8 where numpy's sums turn pairwise)."""
+    m = get_metric("pointset")
+    a, b = random_pointsets(40, max_points=12), random_pointsets(40, max_points=12)
+    together = m(a, b, scale=3.0)
+
+    def row(sets, i):
+        return PointSets(sets.planes[:, :, i:i + 1], sets.counts[i:i + 1])
+
+    one_query = m(row(a, 0), b, scale=3.0)
+    for i in range(40):
+        assert m(row(a, i), row(b, i), scale=3.0)[0] == together[i]
+        assert m(row(a, 0), row(b, i), scale=3.0)[0] == one_query[i]
+
+
 def test_user_metric_registered_from_python_is_usable_in_a_spec():
     def log_ratio(a, b, base=10.0):
         return np.abs(np.log1p(np.abs(a)) - np.log1p(np.abs(b))) / np.log(base)
