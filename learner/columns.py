@@ -181,10 +181,11 @@ class PointSetColumn(Column):
             rows = [rows]
             counts = self._counts[rows]
         width = int(counts.max()) if len(counts) else 0
-        planes = self._planes[:, :width]
-        # rows by index: one contiguous copy (a fancy index lays it out case by case, and every metric
-        # operation then strides across it, ~10x slower); a slice stays a view
-        return PointSets(planes[:, :, rows] if isinstance(rows, slice) else np.take(planes, rows, axis=2), counts)
+        # rows by index: taken from the contiguous planes, each (coordinate, slot) contiguous over the rows
+        # (a fancy index lays the copy out case by case, and every metric operation then strides across
+        # it, ~10x slower; take from the width-cut view would first copy the whole column); a slice: a view
+        planes = self._planes[:, :, rows] if isinstance(rows, slice) else self._planes.take(rows, axis=2)
+        return PointSets(planes[:, :width], counts)
 
     def value(self, row: int):
         return [tuple(map(float, p)) for p in self._p[row, :self._counts[row]]]
