@@ -83,6 +83,7 @@ EDGE = 7                     # collision type of the sensors beyond the world's 
 PHASES = ("aiming", "flying", "won", "lost")
 QUEUE_SPACING = 0.5          # units between waiting birds
 BIRD_FILTER = pymunk.ShapeFilter(group=1)
+STILL = pymunk.Vec2d(0.0, 0.0)   # the velocity of a static body
 
 
 class LaunchError(ValueError):
@@ -314,10 +315,14 @@ class _World:
 
     def _on_begin(self, arbiter, space, data) -> None:
         sa, sb = arbiter.shapes
-        if sa.sensor or sb.sensor:
-            return
         ta, tb = getattr(sa, "thing", None), getattr(sb, "thing", None)
-        va, vb = sa.body.velocity, sb.body.velocity
+        # A shape without a thing is the ground, a platform or an edge sensor: static, at rest, and the
+        # only kind that can be a sensor. Every pymunk property read is a call into C, so they are read
+        # only where they can differ (this runs for every contact that begins).
+        if (ta is None and sa.sensor) or (tb is None and sb.sensor):
+            return
+        va = STILL if ta is None else ta.body.velocity
+        vb = STILL if tb is None else tb.body.velocity
         rel = va - vb
         speed = rel.length
         for t in (ta, tb):
@@ -332,10 +337,10 @@ class _World:
             return
         u = rel / speed
         a_push, b_push = va.dot(u), -vb.dot(u)
-        attacker, attacker_body = (ta, sa.body) if a_push >= b_push else (tb, sb.body)
-        if attacker_body.body_type != pymunk.Body.DYNAMIC:
+        attacker = ta if a_push >= b_push else tb
+        if attacker is None:   # the static side pushes: no hit
             return
-        momentum = speed * attacker_body.mass
+        momentum = speed * attacker.body.mass
         for victim in (ta, tb):
             if victim is None or victim is attacker or victim.kind in ("bird", "egg") or not victim.alive:
                 continue
@@ -430,7 +435,8 @@ class _World:
             self.tap()
         lead = self.things.get(shot.birds[0]) if shot.birds else None
         if lead is not None and lead.alive and len(self.trajectory) < TRAJECTORY_MAX_POINTS:
-            self.trajectory.append((lead.body.position.x, lead.body.position.y))
+            p = lead.body.position
+            self.trajectory.append((p.x, p.y))
         for tid in shot.birds:
             t = self.things.get(tid)
             if t is None or not t.alive:
