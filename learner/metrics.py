@@ -248,21 +248,26 @@ def _slot_sums(x: np.ndarray) -> np.ndarray:
 
 
 def _pointset_rows(a: PointSets, b: PointSets, scale: float) -> np.ndarray:
-    """Row blocks of POINTSET_BLOCK, each a few float32 vector operations over all point slot pairs."""
+    """Row blocks of POINTSET_BLOCK, each a few float32 vector operations over all point slot pairs; a
+    side of one set (the query) broadcasts against every row of the other."""
     na, nb = np.asarray(a.counts), np.asarray(b.counts)
     n = max(len(na), len(nb))
-    na, nb = (c if len(c) == n else np.broadcast_to(c, n) for c in (na, nb))
     width_a, width_b = int(na.max(initial=0)), int(nb.max(initial=0))
     A, B = a.planes[:, :width_a], b.planes[:, :width_b]
     sum_a, sum_b = np.zeros(n, np.float32), np.zeros(n, np.float32)
     for lo in range(0, n if width_a and width_b else 0, POINTSET_BLOCK):
         block = slice(lo, lo + POINTSET_BLOCK)
-        _chamfer_sums(A if A.shape[2] == 1 else A[:, :, block], B if B.shape[2] == 1 else B[:, :, block],
-                      na[block], nb[block], scale, sum_a[block], sum_b[block])
+        _chamfer_sums(_rows(A, block), _rows(B, block), _rows(na, block), _rows(nb, block), scale,
+                      sum_a[block], sum_b[block])
     d = 0.5 * (sum_a / np.maximum(na, 1) + sum_b / np.maximum(nb, 1)) / scale   # an empty side: set below
     d[(na == 0) | (nb == 0)] = 1.0
     d[(na == 0) & (nb == 0)] = 0.0
     return d
+
+
+def _rows(x: np.ndarray, block: slice) -> np.ndarray:
+    """The block of rows (the last axis) of x, or x itself when it has one row (it broadcasts)."""
+    return x if x.shape[-1] == 1 else x[..., block]
 
 
 def pointset_pairwise(a: PointSets, b: PointSets, scale=1.0):
