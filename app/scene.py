@@ -15,9 +15,9 @@ import numpy as np
 import viser
 import yourdfpy
 from PIL import Image, ImageDraw, ImageFont
-from viser.extras import ViserUrdf
 
 from app import tablet_space
+from app.darwin_urdf import DarwinUrdf
 from robot.scene import Scene as Room
 from robot.tablet import TabletPose
 from web_tablet import catalog
@@ -175,7 +175,7 @@ class Scene:
         self._add_screen()
         s.add_frame(ROBOT_ROOT, show_axes=False, position=room.robot_position, wxyz=room.robot_wxyz)
         urdf = yourdfpy.URDF.load(str(urdf_path), build_scene_graph=True, load_meshes=True)
-        self.urdf = ViserUrdf(server, urdf, root_node_name=ROBOT_ROOT)
+        self.urdf = DarwinUrdf(server, urdf, root_node_name=ROBOT_ROOT)
         self.joint_names = tuple(self.urdf.get_actuated_joint_names())
         self._last_q = None
         self.speech = s.add_label(SPEECH_NODE, "", position=room.torso_to_world(SPEECH_ABOVE_TORSO),
