@@ -26,6 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default=DEFAULT_HOST, help="address to listen on (default 127.0.0.1); beyond "
                    "loopback every client needs the token printed at start")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help="HTTP/websocket port (default 8080)")
+    p.add_argument("--tablet-port", type=int, metavar="PORT",
+                   help="the tablet device page's port (default: --port + 1; 0 picks a free one)")
     p.add_argument("--levels", nargs="*", default=[], metavar="PATH",
                    help="Science Birds level files or folders, after the bundled levels")
     p.add_argument("--spec", type=Path, help="feature spec XML (default: the bundled slingshot spec)")
@@ -60,9 +62,10 @@ def serve(args) -> int:
         if args.token is not None and len(args.token) < MIN_TOKEN_CHARS:
             raise ValueError(f"--token: at least {MIN_TOKEN_CHARS} characters")
         token = None if args.no_token else AUTO_TOKEN if args.token is None else args.token
+        tablet_port = args.tablet_port if args.tablet_port is not None else (args.port + 1 if args.port else 0)
         ws = Workstation(args.host, args.port, levels, args.spec, args.library, args.strategy, args.k,
                          args.udp, peer, logs_dir=None if args.no_record else args.logs, token=token,
-                         udp_sign=args.udp_sign)
+                         udp_sign=args.udp_sign, tablet_port=tablet_port)
     except (ValueError, OSError) as e:  # bad arguments, an unreadable or damaged file, a port in use
         print(f"teachpad serve: {one_line(e)}")
         return 2
@@ -95,6 +98,7 @@ def announce(ws, host: str) -> None:
     from app.access import is_loopback, url_with_token
 
     print(f"teachpad: the workstation is at {ws.token_url}  (Ctrl-C to stop)", flush=True)
+    print(f"teachpad: the tablet page (the game alone, for a touchscreen) is at {ws.tablet_token_url}", flush=True)
     if is_loopback(host):
         return
     if ws.access.token is None:
@@ -103,8 +107,9 @@ def announce(ws, host: str) -> None:
     network = network_address(host)
     if network is None:
         return
-    url = url_with_token(f"http://{network}:{ws.port}", ws.access.token)
-    print(f"teachpad: on the network: {url}  (or scan this with the tablet)", flush=True)
+    print(f"teachpad: on the network: {url_with_token(f'http://{network}:{ws.port}', ws.access.token)}", flush=True)
+    url = url_with_token(f"http://{network}:{ws.tablet_page.port}/", ws.access.token)
+    print(f"teachpad: the tablet page on the network: {url}  (or scan this with the tablet)", flush=True)
     import segno
 
     segno.make(url, error="l").terminal(compact=True)

@@ -44,9 +44,9 @@ class Column:
         m, c = len(rows), len(other_rows)
         return self.distance(metric, params, np.repeat(rows, c), other, np.tile(other_rows, m)).reshape(m, c)
 
-    def auto_values(self):
-        """The values `Metric.auto` sees (the whole column)."""
-        return self.data(slice(0, self.n))
+    def auto_values(self, n: int | None = None):
+        """The values `Metric.auto` sees (the whole column, or its first n)."""
+        return self.data(slice(0, self.n if n is None else n))
 
 
 class NumberColumn(Column):
