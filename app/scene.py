@@ -130,6 +130,7 @@ class Scene:
         self._batches: dict[str, _Batch] = {}
         self._last_hud = None
         self._last: dict[str, object] = {}     # what each per-frame node was last sent
+        self._objects_screen = self._objects = None   # the drawables the batches show, and their screen
         self._sent = False                      # whether the frame being drawn sent anything
         s = server.scene
         s.set_up_direction("+z")
@@ -178,6 +179,7 @@ class Scene:
         for batch in self._batches.values():
             batch.handle.remove()
         self._batches.clear()
+        self._objects_screen = self._objects = None
         self._last_hud = None
         self._last.pop("trajectory", None)
         self._last.pop("previous", None)
@@ -217,14 +219,18 @@ class Scene:
             self._sent = True
 
     def _draw_objects(self, game: GameView) -> None:
+        drawn = [still(d) for d in game.drawables]   # no idle hops: a world at rest is still
+        if game.screen is self._objects_screen and drawn == self._objects:
+            return   # the same world as last frame: nothing to rebuild, compare or send
+        self._objects_screen, self._objects = game.screen, drawn
         groups: dict[str, list[Instance]] = {}
-        for d in game.drawables:
+        for d in drawn:
             if d.kind == "slingshot":
                 groups.setdefault("slingshot", []).extend(self._slingshot(d, game.screen))
                 continue
             if not drawable_fits(d, game.screen):
                 continue
-            inst = instance_of(still(d), game.screen, self.pose)   # no idle hops: a world at rest is still
+            inst = instance_of(d, game.screen, self.pose)
             groups.setdefault(inst.key, []).append(inst)
         for key in set(self._batches) - set(groups):
             self._hide(self._batches[key])
