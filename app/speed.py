@@ -21,6 +21,8 @@ SECTION = "app"
 RUN_SECONDS = 4.0
 APPLY_CASES = 400            # library size for the commit-during-Apply figure
 COMMIT_EVERY_S = 0.01
+CAMERA_FOV = 1.0               # the browser-like client's camera: vertical field of view (rad)
+CAMERA_IMAGE = (1280, 720)     # and its canvas, width x height
 
 
 class Browser:
@@ -33,8 +35,9 @@ class Browser:
                                                  origin=f"http://127.0.0.1:{port}",   # the page's own
                                                  subprotocols=[f"viser-v{viser.__version__}"])
         self.send(vm.ViewerCameraMessage(
-            wxyz=(1.0, 0.0, 0.0, 0.0), position=self.camera, fov=1.0, near=0.01, far=100.0,
-            image_height=720, image_width=1280, look_at=self.look_at, up_direction=(0.0, 0.0, 1.0)))
+            wxyz=(1.0, 0.0, 0.0, 0.0), position=self.camera, fov=CAMERA_FOV, near=0.01, far=100.0,
+            image_height=CAMERA_IMAGE[1], image_width=CAMERA_IMAGE[0], look_at=self.look_at,
+            up_direction=(0.0, 0.0, 1.0)))
         self.reader = threading.Thread(target=self._drain, daemon=True)
         self.reader.start()
 

@@ -111,7 +111,9 @@ def section(seconds: float = DEFAULT_SECONDS) -> list[Measurement]:
 
 def _class(ctx, ws, shared, seconds: float) -> int:
     """CLIENTS browsers in a child process for `seconds`; its exit code."""
-    camera, look_at = ws.scene.teacher_camera()
+    from app.speed import CAMERA_FOV, CAMERA_IMAGE
+
+    camera, look_at = ws.scene.teacher_camera(CAMERA_FOV, CAMERA_IMAGE[0] / CAMERA_IMAGE[1])
     browsers = ctx.Process(target=browsers_main, name="classroom-browsers",
                            args=(ws.port, ws.scene.screen.name, tuple(map(float, camera)),
                                  tuple(map(float, look_at)), shared, seconds))
