@@ -14,7 +14,7 @@ from pathlib import Path
 
 from bench import results as R
 from bench.cache import DEFAULT_DIR, file_digest
-from bench.learners import STRATEGIES
+from bench.learners import DEFAULT_STRATEGIES, STRATEGIES
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
 from bench.specs import load_specs
@@ -56,7 +56,7 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     from bench.generalise_report import write_report  # here, not at import: the CLI starts without matplotlib
 
     t0 = time.perf_counter()
-    strategies = list(strategies or STRATEGIES)
+    strategies = list(strategies or DEFAULT_STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
     check_readable(levels + tuning_levels)
     tuning_run = is_tuning_run(levels, tuning_levels)
@@ -124,7 +124,8 @@ def add_parser(bsub) -> None:
                    help=f"other variants of each level, only tested (default {TEST_VARIANTS})")
     p.add_argument("--teacher", choices=("novice", "skilled"), default="skilled")
     p.add_argument("--seeds", type=int, default=5, help="teaching runs per learner (seeds 0..S-1)")
-    p.add_argument("--strategies", nargs="+", choices=STRATEGIES, help="default: all")
+    p.add_argument("--strategies", nargs="+", choices=STRATEGIES,
+                   help=f"default: {' '.join(DEFAULT_STRATEGIES)} (the ablations adaptive-copy, knn-adapt on request)")
     add_spec_argument(p)
     p.add_argument("--out", type=Path, default=Path("logs/bench-generalise"), help="report folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -11,6 +11,11 @@ the specs given with `--spec`):
 | softnn | diagonal MLKR / soft-nearest-neighbour weights | `learner.mlkr` |
 | f2 | adaptive, regressing the outcome of reuse from Darwin's own trials too | spec target `reuse-outcome` |
 | ask | adaptive, and Darwin asks for a demonstration when his predicted error is high | threshold tuned |
+| adaptive-copy | ablation: adaptive's learned weights, the retrieved solutions copied (no adaptive reuse) | |
+| knn-adapt | ablation: equal weights, with adaptive's reuse (adapted to the query where it pays) | |
+
+Only `adaptive` (and `f2`, `ask`, `knn-adapt`, built on it) adapt the solutions they reuse; the paper's
+robots (`knn`, `random`, `lwr`) and the other weightings copy them.
 
 The `ask` learner's threshold is the only tuned parameter: the 70th percentile of the predicted error
 (g-hat) of the adaptive learner's own proposals, taught by the same kind of teacher on the tuning levels,
@@ -31,8 +36,10 @@ from learner.library import CaseLibrary
 from learner.spec import Spec, parse_spec
 
 DEFAULT_SPEC = Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
-STRATEGIES = ("adaptive", "knn", "random", "lwr", "rrelieff", "softnn", "f2", "ask")
-RETRIEVER_OF = {"f2": "adaptive", "ask": "adaptive"}
+DEFAULT_STRATEGIES = ("adaptive", "knn", "random", "lwr", "rrelieff", "softnn", "f2", "ask")
+STRATEGIES = DEFAULT_STRATEGIES + ("adaptive-copy", "knn-adapt")  # the ablations only when asked for
+RETRIEVER_OF = {"f2": "adaptive", "ask": "adaptive", "adaptive-copy": "adaptive", "knn-adapt": "knn"}
+ADAPTS = {"adaptive-copy": False, "knn-adapt": True}  # the ablations: reuse switched off or on
 ASK_QUANTILE = 0.7
 TUNING_NOTE = ("Tuned on them: the `ask` learner's help threshold, predicted error > {ask_threshold:.3f} "
                "(the {ask_quantile:.0%} quantile of the adaptive learner's predicted error over "
@@ -50,8 +57,12 @@ def make_learner(strategy: str, library_path: Path, k: int, seed: int, spec_xml:
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}; known: {', '.join(STRATEGIES)}")
     library = CaseLibrary(library_path, task="slingshot")
-    return Learner(learner_spec(strategy, spec_xml), library, strategy=RETRIEVER_OF.get(strategy, strategy),
-                   k=k, seed=seed)
+    darwin = Learner(learner_spec(strategy, spec_xml), library, strategy=RETRIEVER_OF.get(strategy, strategy),
+                     k=k, seed=seed)
+    if strategy in ADAPTS:
+        darwin.retriever.adapts = ADAPTS[strategy]
+        darwin.fit()
+    return darwin
 
 
 def tuned_parameters(tuning_levels: list[str], teacher: str, seed: int = 10_000, spec_xml: str = "") -> dict:

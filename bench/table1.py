@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from bench import results as R
-from bench.learners import STRATEGIES, TUNING_NOTE, tuned_parameters
+from bench.learners import DEFAULT_STRATEGIES, STRATEGIES, TUNING_NOTE, tuned_parameters
 from bench.specs import learner_name, load_specs
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
@@ -52,7 +52,7 @@ def run(levels: list[str], teacher: str = "skilled", seeds: int = 5, out: Path |
     from bench.report import write_report  # here, not at import: the CLI starts without matplotlib
 
     t0 = time.perf_counter()
-    strategies = list(strategies or STRATEGIES)
+    strategies = list(strategies or DEFAULT_STRATEGIES)
     tuning_levels = list(TUNING_LEVELS if tuning_levels is None else tuning_levels)
     check_readable(levels + tuning_levels)
     check_separate(levels, tuning_levels)
@@ -136,7 +136,8 @@ def add_parser(bsub) -> None:
     p.add_argument("--seeds", type=int, default=5, help="teaching runs per strategy (seeds 0..N-1)")
     p.add_argument("--out", type=Path, default=Path("logs/bench-table1"), help="report folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--strategies", nargs="+", choices=STRATEGIES, help="default: all")
+    p.add_argument("--strategies", nargs="+", choices=STRATEGIES,
+                   help=f"default: {' '.join(DEFAULT_STRATEGIES)} (the ablations adaptive-copy, knn-adapt on request)")
     p.add_argument("--queries", type=int, default=4, help="Table I query states per level")
     p.add_argument("--cap", type=int, default=8, help="most teaching rounds per level")
     p.add_argument("--workers", type=int, help="local processes (default: one per CPU)")

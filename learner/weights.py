@@ -34,6 +34,7 @@ LAMBDAS = (0.0, 0.1, 1.0, 10.0, math.inf)  # math.inf: plain equal weights
 MIN_CASES = 4  # below this there are too few pairs to learn anything; equal weights are used
 TWIN_DISTANCE = 0.01  # mean per-feature distance at or below which two cases are twins (one CV group)
 RECHECK_GROWTH = 1.1  # choose lambda again once the library has grown by 10%
+SE_RULE = 0.0  # lambda: the most shrunk within this many standard errors of the lowest held-out error
 
 
 @dataclass(frozen=True)
@@ -194,7 +195,7 @@ class WeightLearner:
 
     def __init__(self, learned, fixed, k_e: int = 10, rounds: int = 3, lambdas=LAMBDAS, folds: int = 5,
                  seed: int = 0, recheck_growth: float = RECHECK_GROWTH, twin_distance: float = TWIN_DISTANCE,
-                 cv_rounds: int = 2, union: bool = True):
+                 cv_rounds: int = 2, union: bool = True, se_rule: float = SE_RULE):
         self.learned = np.asarray(learned, bool)
         self.fixed = np.where(self.learned, 0.0, np.asarray(fixed, float))
         self.L = np.flatnonzero(self.learned)
@@ -202,6 +203,7 @@ class WeightLearner:
         self.k_e, self.rounds, self.lambdas, self.folds = k_e, rounds, tuple(lambdas), folds
         self.cv_rounds = cv_rounds
         self.union = union  # E = neighbours under equal UNION current weights (False: current only, the paper's)
+        self.se_rule = se_rule
         self.rng = np.random.default_rng(seed)
         self.recheck_growth = recheck_growth
         self.twin_distance = twin_distance
@@ -343,12 +345,18 @@ class WeightLearner:
                     per[lam][m:][held] = (a + b * (extra[0][held] @ w) - extra[1][held]) ** 2
         return per
 
-    @staticmethod
-    def choose_lambda(per: dict) -> float:
-        """The lambda with the lowest mean held-out error (the most shrunk one among equal errors)."""
+    def choose_lambda(self, per: dict) -> float:
+        """The most shrunk lambda whose mean held-out error is within `se_rule` standard errors (of the
+        paired difference) of the lowest; `se_rule` 0: the lowest (the most shrunk among equal errors)."""
         means = {lam: float(np.nanmean(e)) if np.isfinite(e).any() else np.inf for lam, e in per.items()}
-        best = min(means.values())
-        return max(lam for lam, v in means.items() if v <= best + 1e-12 * max(1.0, abs(best)))
+        best = min(means, key=means.get)
+        for lam in sorted(per, reverse=True):
+            diff = per[lam] - per[best]
+            diff = diff[np.isfinite(diff)]
+            se = diff.std(ddof=1) / math.sqrt(len(diff)) if len(diff) > 1 else 0.0
+            if len(diff) and diff.mean() <= self.se_rule * se + 1e-12 * max(1.0, abs(means[best])):
+                return lam
+        return best
 
     def folds_of(self, s_eq, allowed, anchor_rows, cand_rows) -> tuple[np.ndarray, np.ndarray] | None:
         """The CV fold of every anchor and candidate, twins in one fold; None when the library holds

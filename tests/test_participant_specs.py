@@ -62,7 +62,8 @@ def test_each_spec_lists_its_participants_features(n):
     spec = load_spec(spec_path(n))
     assert spec.name == f"participant-{n}"
     assert set(spec.problem_names) == {f for f, who in FIG6.items() if n in who}
-    assert spec.solution_names == ["angle", "power"]
+    # the launch; and, for those who listed the pigs' locations, where it first meets the world, following them
+    assert spec.solution_names == (["angle", "power", "aim"] if n in FIG6["pigs"] else ["angle", "power"])
     assert spec.outcome.success is not None  # every spec reads the demonstration's success
     # those who listed the success reuse the case with the best outcome, which ranks by it
     assert spec.reuse == ("best-outcome" if n in COMPLETION else "weighted-mean")

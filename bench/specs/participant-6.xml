@@ -53,6 +53,14 @@
       <extract>/touch/launch/@power</extract>
       <metric name="range" min="0" max="1"/>
     </feature>
+    <!-- where the shot first meets the world: the same launch in task space (weight 0, not part of the
+         solution distance); it follows the pigs when the shot is reused in another state -->
+    <feature name="aim" type="pointset" weight="0" follows="pigs">
+      <extract>/touch/launch/aim</extract>
+      <coord>@x</coord>
+      <coord>@y</coord>
+      <metric name="pointset" scale="3"/>
+    </feature>
   </solution>
   <outcome packet="shotResult">
     <score>/shotResult/@scoreGained</score>
