@@ -186,6 +186,12 @@ class PointSetColumn(Column):
     def value(self, row: int):
         return [tuple(map(float, p)) for p in self._p[row, :self._counts[row]]]
 
+    def padded(self, rows) -> np.ndarray:
+        """(len(rows), P, dim) float64 points of the rows, NaN beyond each set's count."""
+        rows = np.asarray(rows, np.int64)
+        width = int(self._counts[rows].max(initial=0))
+        return self._p[rows, :width]
+
     def pairwise(self, metric, params, rows, other: "PointSetColumn", other_rows):
         """The metric's all-pairs form when it has one (the built-in `pointset` does), else per pair."""
         if metric.pairwise is not None:

@@ -98,20 +98,47 @@ def followed(points, case_points, query_points, scale: float) -> list[tuple]:
     """A solution's points moved to the query: each with the problem point of the case nearest it, by
     that point's move to the query's problem point nearest it (unmoved where either is beyond `scale`:
     nothing there corresponds)."""
-    if not len(points) or not len(case_points) or not len(query_points):
-        return [tuple(map(float, p)) for p in points]
-    pts = np.asarray(points, float).reshape(len(points), -1)
-    case = np.asarray(case_points, float).reshape(len(case_points), -1)
-    query = np.asarray(query_points, float).reshape(len(query_points), -1)
-    out = pts.copy()
-    for i, p in enumerate(pts):
-        d_case = np.linalg.norm(case - p, axis=1)
-        c = case[int(np.argmin(d_case))]
-        d_query = np.linalg.norm(query - c, axis=1)
-        j = int(np.argmin(d_query))
-        if d_case.min() <= scale and d_query[j] <= scale:
-            out[i] = p + (query[j] - c)
-    return [tuple(map(float, p)) for p in out]
+    if not len(points):
+        return []
+    dim = len(points[0])
+    moved = follow_points(*(padded([v], dim) for v in (points, case_points, query_points)), scale)[0]
+    return [tuple(map(float, p)) for p in moved]
+
+
+def padded(values: list, dim: int | None = None) -> np.ndarray:
+    """Point set values (lists of points) as one (n, P, dim) float array, NaN beyond each set's count."""
+    dim = dim or next((len(p) for v in values for p in v), 1)
+    out = np.full((len(values), max((len(v) for v in values), default=0), dim), np.nan)
+    for i, v in enumerate(values):
+        if len(v):
+            out[i, :len(v)] = np.asarray(v, float).reshape(len(v), dim)
+    return out
+
+
+def _nearest_point(points: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each point of (n, a, dim), the index and distance of the nearest of (n, b, dim) in the same
+    row (NaN padding never nearest; distance inf when the row has none)."""
+    if others.shape[1] == 0:
+        return np.zeros(points.shape[:2], np.int64), np.full(points.shape[:2], np.inf)
+    d = np.linalg.norm(points[:, :, None, :] - others[:, None, :, :], axis=3)
+    d = np.where(np.isnan(d), np.inf, d)
+    j = np.argmin(d, axis=2)
+    return j, np.take_along_axis(d, j[..., None], axis=2)[..., 0]
+
+
+def follow_points(points: np.ndarray, case_points: np.ndarray, query_points: np.ndarray,
+                  scale: float) -> np.ndarray:
+    """`followed` over many rows at once, on NaN-padded (n, P, dim) arrays of the solution points, the
+    case's problem points and the query's problem points; (n, P, dim), padding left NaN."""
+    n, _, dim = points.shape
+    case_points = case_points.reshape(n, -1, dim)
+    query_points = query_points.reshape(n, -1, dim)
+    ic, dc = _nearest_point(points, case_points)
+    c = np.take_along_axis(case_points, ic[..., None], axis=1) if case_points.shape[1] else points
+    iq, dq = _nearest_point(c, query_points)
+    q = np.take_along_axis(query_points, iq[..., None], axis=1) if query_points.shape[1] else c
+    move = (dc <= scale) & (dq <= scale)
+    return np.where(move[..., None], points + (q - c), points)
 
 
 def numeric_design(spec, space, weights, columns: dict, rows) -> np.ndarray:
@@ -190,19 +217,18 @@ def adapt_one(spec, space, store, row: int, query: dict, adaptation: Adaptation,
 
 def point_sets(values: list, dim: int) -> PointSets:
     """Point set values (lists of points) as the `PointSets` a metric takes."""
-    counts = np.array([len(v) for v in values])
-    padded = np.full((len(values), max(int(counts.max(initial=0)), 1), dim), np.nan)
-    for i, v in enumerate(values):
-        if len(v):
-            padded[i, :len(v)] = np.asarray(v, float).reshape(len(v), dim)
-    return PointSets.from_points(padded, counts)
+    points = padded(values, dim)
+    if points.shape[1] == 0:
+        points = np.full((len(values), 1, dim), np.nan)
+    return PointSets.from_points(points, np.array([len(v) for v in values]))
 
 
 def value_distances(space, feature, a: list, b: list) -> np.ndarray:
     """The solution metric between values a[i] and b[i] of one solution feature."""
     metric, params = dict(space.solution)[feature], space.solution_params[feature.name]
     if feature.type == "pointset":
-        return metric(point_sets(a, len(feature.coords)), point_sets(b, len(feature.coords)), **params)
+        a, b = (v if isinstance(v, PointSets) else point_sets(v, len(feature.coords)) for v in (a, b))
+        return metric(a, b, **params)
     return metric(np.asarray(a, float), np.asarray(b, float), **params)
 
 
@@ -221,10 +247,9 @@ def check_adaptation(spec, space, store, weights, anchors, near, near_scores, mi
     for f in follow_fs:
         scale = float(dict(next(p for p in spec.problem if p.name == f.follows).params).get("scale", np.inf))
         sol, prob = store.solution[f.name], store.problem[f.follows]
-        own[f] = [sol.value(int(r)) for r in a]
-        copied[f] = [sol.value(int(r)) for r in j]
-        adapted[f] = [followed(c, prob.value(int(rj)), prob.value(int(ra)), scale)
-                      for c, rj, ra in zip(copied[f], j, a)]
+        own[f], copied[f] = sol.data(a), sol.data(j)
+        moved = follow_points(sol.padded(j), prob.padded(j), prob.padded(a), scale)
+        adapted[f] = PointSets.from_points(moved, copied[f].counts)
     if linear_fs:
         X = numeric_design(spec, space, weights, store.problem, np.arange(len(store)))
         M = max(len(near[i]) for i in keep)
