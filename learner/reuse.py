@@ -22,10 +22,12 @@ RIDGE = 0.1  # the local linear fit's shrinkage of its slopes, relative to the i
 
 def similarity_weights(distances, weights) -> np.ndarray:
     """Reuse weights of the retrieved cases from their weighted distances (each d_k <= 1, so a
-    distance never exceeds the sum of the weights)."""
+    distance never exceeds the sum of the weights), along the last axis; an infinite distance (no case
+    there) weighs 0."""
     total = float(np.sum(weights)) or 1.0
-    sim = np.clip(1.0 - np.asarray(distances, float) / total, 0.0, 1.0) + 1e-9
-    return sim / sim.sum()
+    d = np.asarray(distances, float)
+    sim = np.where(np.isfinite(d), np.clip(1.0 - d / total, 0.0, 1.0) + 1e-9, 0.0)
+    return sim / sim.sum(axis=-1, keepdims=True)
 
 
 def weighted_mean(values, weights) -> float:
@@ -254,10 +256,11 @@ def check_adaptation(spec, space, store, weights, anchors, near, near_scores, mi
         X = numeric_design(spec, space, weights, store.problem, np.arange(len(store)))
         M = max(len(near[i]) for i in keep)
         rows = np.zeros((len(keep), M), np.int64)
-        sim = np.zeros((len(keep), M))
+        dist = np.full((len(keep), M), np.inf)
         for n, i in enumerate(keep):
             rows[n, :len(near[i])] = near[i]
-            sim[n, :len(near[i])] = similarity_weights(near_scores[i], weights)
+            dist[n, :len(near[i])] = near_scores[i]
+        sim = similarity_weights(dist, weights)
         for f in linear_fs:
             values = np.asarray(store.solution[f.name].data(np.arange(len(store))), float)
             slopes = linear_slopes(X[rows], solution_delta(f, values[rows], values[rows[:, :1]]) * (sim > 0), sim)
