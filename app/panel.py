@@ -32,13 +32,16 @@ MAX_PATH_CHARS = 4096
 LINK_COUNTERS = ("sent", "received", "foreign", "unsigned", "malformed", "oversized", "rejected")
 PLOT_SIZE = (4.2, 2.6)
 MAX_SPEC_BYTES = 1_000_000
-# viser draws a multiline text as at most 6 wrapped lines; the spec editor is the panel's only one, and
-# XML needs room: a tall, scrolling, unwrapped monospace editor (autosize sets an !important inline
-# height, which a min-height still overrides).
+# viser draws a multiline text as at most 6 wrapped lines beside its label; the spec editor is the panel's
+# only one, and XML needs room: a tall, scrolling, unwrapped monospace editor across the whole panel, its
+# label column dropped (a heading names it). Autosize sets an !important inline height, which a
+# min-height still overrides.
 SPEC_EDITOR_CSS = """<style>
 .mantine-Textarea-input { min-height: 55vh !important; max-height: none !important; overflow: auto !important;
-  white-space: pre !important; font-family: ui-monospace, Menlo, Consolas, monospace !important;
-  font-size: 11px !important; line-height: 1.35 !important; }
+  white-space: pre !important; overflow-wrap: normal !important; font-family: ui-monospace, Menlo, Consolas,
+  monospace !important; font-size: 11px !important; line-height: 1.35 !important; }
+div:has(> div > .mantine-Textarea-root) > div:first-child:not(:has(.mantine-Textarea-root)) { display: none; }
+div:has(> .mantine-Textarea-root), .mantine-Textarea-root { width: 100% !important; flex-grow: 1; }
 </style>"""
 
 
@@ -114,17 +117,21 @@ class Panel:
         gui.add_button("Darwin, your turn").on_click(lambda e: s.start_darwin_turn())
         gui.add_button("Tablet view").on_click(lambda e: on_tablet_view(e.client))
         gui.add_button("Teacher view").on_click(lambda e: on_tablet_view(e.client, teacher=True))
-        self.turn_after = self._input(gui.add_checkbox("Darwin plays after each demonstration",
-                                                       s.settings.turn_after_demo), check.flag)
-        self.turn_after.on_update(lambda e: setattr(s.settings, "turn_after_demo", self.turn_after.value))
-        self.ask_help = self._input(gui.add_checkbox("Ask for help when unsure", s.settings.ask_for_help), check.flag)
-        self.ask_help.on_update(lambda e: setattr(s.settings, "ask_for_help", self.ask_help.value))
-        self.help_threshold = self._input(gui.add_slider("Unsure above predicted error", 0.0, 1.0, 0.01,
-                                                         s.settings.help_threshold),
-                                          check.number(0.0, 1.0), "help threshold")
-        self.help_threshold.on_update(lambda e: setattr(s.settings, "help_threshold", self.help_threshold.value))
         self.conversation = gui.add_markdown("")
         self.link = gui.add_markdown("", visible=False)
+        # folded away by default: the Play tab stays short, so Darwin stays in view below the panel
+        with gui.add_folder("Darwin's settings", expand_by_default=False):
+            self.turn_after = self._input(gui.add_checkbox("Darwin plays after each demonstration",
+                                                           s.settings.turn_after_demo), check.flag)
+            self.turn_after.on_update(lambda e: setattr(s.settings, "turn_after_demo", self.turn_after.value))
+            self.ask_help = self._input(gui.add_checkbox("Ask for help when unsure", s.settings.ask_for_help),
+                                        check.flag)
+            self.ask_help.on_update(lambda e: setattr(s.settings, "ask_for_help", self.ask_help.value))
+            self.help_threshold = self._input(gui.add_slider("Unsure above predicted error", 0.0, 1.0, 0.01,
+                                                             s.settings.help_threshold),
+                                              check.number(0.0, 1.0), "help threshold")
+            self.help_threshold.on_update(
+                lambda e: setattr(s.settings, "help_threshold", self.help_threshold.value))
 
     def _learner_tab(self, gui) -> None:
         from learner.spec import REUSE_METHODS, STRATEGIES
@@ -147,6 +154,7 @@ class Panel:
     def _spec_tab(self, gui) -> None:
         s = self.session
         gui.add_html(SPEC_EDITOR_CSS)
+        gui.add_markdown("**Feature spec** (XML)")
         self.spec_text = self._input(gui.add_text("Feature spec", s.spec_text, multiline=True),
                                      check.text(MAX_SPEC_BYTES), "spec")
         gui.add_button("Check").on_click(lambda e: self._check())
@@ -165,13 +173,16 @@ class Panel:
                                         check.text(MAX_PATH_CHARS), "library file")
         gui.add_button("New library").on_click(lambda e: self._library("new", self.library_path.value, ".sqlite"))
         gui.add_button("Open library").on_click(lambda e: self._library("open", self.library_path.value, ".sqlite"))
+        gui.add_button("Export CSV").on_click(lambda e: self._download_csv(e.client))
         self.export_path = self._input(gui.add_text("CSV file", self.files.shown(path.with_suffix(".csv"))),
                                        check.text(MAX_PATH_CHARS), "CSV file")
-        gui.add_button("Export CSV").on_click(lambda e: self._library("export", self.export_path.value, ".csv"))
+        gui.add_button("Save CSV on the server").on_click(
+            lambda e: self._library("export", self.export_path.value, ".csv"))
         gui.add_button("Clear library").on_click(lambda e: self.library_confirm.ask(
             "**Delete every case of this library?**", lambda: s.library_action("clear"),
             "Yes, delete every case", "Keep the cases"))
         self.library_confirm = Confirm(gui, "Yes, delete every case", "Keep the cases")
+        self.library_status = gui.add_markdown("")
 
     # ---- actions ------------------------------------------------------------------------------
     def _input(self, handle, validate, what: str | None = None):
@@ -243,6 +254,16 @@ class Panel:
                                             run, "Overwrite", "Keep the file")
         run()
 
+    def _download_csv(self, client) -> None:
+        """Every case as CSV, offered to the browser that asked as a download."""
+        name = Path(self.export_path.value.strip() or "cases.csv").with_suffix(".csv").name
+
+        def done(error, text):
+            if error is None and client is not None:
+                client.send_file_download(name, text.encode("utf-8"), save_immediately=True)
+
+        self.session.library_action("download", name, on_done=done)
+
     def _load_spec(self) -> None:
         try:
             path = self.files.resolve(self.spec_path.value, ".xml")
@@ -298,12 +319,19 @@ class Panel:
         shown = self.files.redact   # messages may name files: never the server's absolute paths
         self.status.content = f"**{html.escape(status)}**" + (f" - {busy}" if busy else "") + (
             f"\n\n<span style='color:#b00'>{html.escape(shown(error))}</span>" if error else "")
-        self.conversation.content = "**Conversation** (newest first)\n\n" + ("\n\n".join(
-            conversation_line(who, shown(text)) for _, who, text in convo[::-1]) or "_Nothing said yet._")
+        # a box of fixed height (it scrolls): the panel keeps its size, and Darwin in the 3D view below
+        # it stays in view however long the conversation
+        lines = "<br>".join(conversation_line(who, shown(text)) for _, who, text in convo[::-1]) or (
+            "<i>Nothing said yet.</i>")
+        self.conversation.content = ("**Conversation** (newest first)\n\n<div style='max-height:5.8em;"
+                                     f"overflow-y:auto;font-size:0.85em;line-height:1.45'>{lines}</div>")
         if self.level.options != self._level_names():
             self.level.options = self._level_names()
         if self.level.value != self._level_names()[s.level_index]:
             self.level.value = self._level_names()[s.level_index]
+        report = html.escape(shown(s.library_report))
+        if self.library_status.content != report:
+            self.library_status.content = report
         self._refresh_library()
 
     def _refresh_library(self) -> None:
@@ -341,7 +369,7 @@ def conversation_line(who: str, text: str) -> str:
     learner reports (shots, spec and library actions) in grey italics."""
     if who in ("tablet", "learner"):
         return f"<span style='color:#666'><i>{html.escape(text)}</i></span>"
-    return f"**{html.escape(who)}:** {html.escape(text)}"
+    return f"<b>{html.escape(who)}:</b> {html.escape(text)}"
 
 
 def _errors_md(errors: list[str]) -> str:
@@ -407,14 +435,17 @@ def retrieval_png(retrieval, retrieval_all: dict, case_scores: dict[int, float])
         got = [(d, case_scores[int(i)]) for i, d in zip(retrieval.case_ids, retrieval.distances)
                if int(i) in case_scores]
         if got:
-            ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved")
-        ax.legend(fontsize=7)
+            ax.scatter(*zip(*got), marker="x", c="red", s=50, label="retrieved", zorder=3)
+        # the legend above the plot, where it covers no case (a case at distance 0 is the usual one)
+        ax.legend(fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=2, frameon=False,
+                  borderaxespad=0.2)
         _log_score_axis(ax, case_scores.values())
         shown = [*all_d.values(), *map(float, retrieval.distances)]
-        ax.set_xlim(0.0, max([1e-6, *shown]) * 1.08)  # from the query itself; the farthest case not on the edge
+        far = max([1e-6, *shown])
+        ax.set_xlim(-0.04 * far, far * 1.08)   # a case at the query itself is drawn off the axis line
     ax.set_xlabel("distance to query")
     ax.set_ylabel("log10(1 + score)")
-    ax.set_title("Last retrieval", fontsize=9)
+    ax.set_title("Last retrieval", fontsize=9, loc="left")
     return _png(fig)
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from bench import results as R
 from bench.cache import DEFAULT_DIR, code_digest, file_digest
-from bench.learners import DEFAULT_STRATEGIES, STRATEGIES
+from bench.learners import STRATEGIES
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
 from bench.specs import load_specs
@@ -23,6 +23,7 @@ from bench.tuning import TUNING_LEVELS, check_readable, check_separate, level_fi
 from bench.unseen import PROTOCOLS, GeneraliseJob, OracleTask, VariantTask, run_task, task_label
 
 VARIANTS, TEST_VARIANTS, QUERIES = 3, 2, 2  # defaults: taught and tested variants per level, states per variant
+DEFAULT_STRATEGIES = ("adaptive", "knn", "random")  # the paper's robots A, B, C; --strategies adds the rest
 
 
 def cpu_seconds() -> float:
@@ -129,7 +130,8 @@ def add_parser(bsub) -> None:
     p.add_argument("--teacher", choices=("novice", "skilled"), default="skilled")
     p.add_argument("--seeds", type=int, default=5, help="teaching runs per learner (seeds 0..S-1)")
     p.add_argument("--strategies", nargs="+", choices=STRATEGIES,
-                   help=f"default: {' '.join(DEFAULT_STRATEGIES)} (the ablations adaptive-copy, knn-adapt on request)")
+                   help=f"default: {' '.join(DEFAULT_STRATEGIES)} (the paper's robots A, B, C; the ablations "
+                        "adaptive-copy, knn-adapt on request)")
     add_spec_argument(p)
     p.add_argument("--out", type=Path, default=Path("logs/bench-generalise"), help="report folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

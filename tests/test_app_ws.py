@@ -2,7 +2,10 @@
 server on a free port, the real game, learner (SQLite file), Darwin's planner and behaviours."""
 from __future__ import annotations
 
+import csv
+import io
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -10,7 +13,6 @@ import pytest
 from app import tablet_space
 from app.scene import SCREEN_NODE
 from app.server import Workstation
-from app.session import Settings
 from viser_client import ViserTestClient
 
 TIME_SCALE = 4.0  # the session runs four times faster than real time; every wait is on a condition
@@ -41,11 +43,8 @@ class Events:
 
 
 @pytest.fixture
-def station(tmp_path):
-    ws = Workstation(port=0, library_path=tmp_path / "library.sqlite", time_scale=TIME_SCALE,
-                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
-    yield ws
-    ws.stop()
+def station(make_station):
+    return make_station(TIME_SCALE)
 
 
 def connect(ws: Workstation) -> ViserTestClient:
@@ -193,9 +192,16 @@ def test_library_export_clear_new_and_open(station, tmp_path):
         csv_path = tmp_path / "cases.csv"
         client.set_value("CSV file", str(csv_path))
         wait_until(client, lambda: ws.panel.export_path.value == str(csv_path), "the CSV path on the server")
-        client.click("Export CSV")
+        client.click("Save CSV on the server")
         events.wait("/session/event", event="library")
         assert len(csv_path.read_text().strip().splitlines()) == 2   # header + the one case
+        client.click("Export CSV")                                    # a download for this browser
+        got = wait_until(client, lambda: client.downloaded("cases.csv"), "the CSV download")
+        (row,) = csv.DictReader(io.StringIO(got.decode()))
+        assert row["level"] == "01-direct" and row["problem.level"] == "01-direct"   # no JSON quotes
+        reported = wait_until(client, lambda: client.any_markdown("sent to your browser"), "the Library tab's report")
+        assert "1 cases sent to your browser as cases.csv" in reported
+        assert not any("sent to your browser" in t for _, _, t in s.history.conversation)
 
         yes = client.gui_uuid("Yes, delete every case")
         assert client.gui_props(yes).get("visible") is False
@@ -203,7 +209,7 @@ def test_library_export_clear_new_and_open(station, tmp_path):
         wait_until(client, lambda: client.gui_props(yes).get("visible"), "the confirmation")
         assert s.learner.library.count("demonstration") == 1   # nothing deleted before confirming
         client.click("Yes, delete every case")
-        events.wait("/session/event", count=2, event="library")
+        events.wait("/session/event", count=3, event="library")   # save, download, clear
         assert s.learner.library.count("demonstration") == 0
 
         missing = tmp_path / "missing.sqlite"
@@ -217,7 +223,7 @@ def test_library_export_clear_new_and_open(station, tmp_path):
         client.set_value("Library file", str(other))
         wait_until(client, lambda: ws.panel.library_path.value == str(other), "the path on the server")
         client.click("New library")
-        events.wait("/session/event", count=3, event="library")
+        events.wait("/session/event", count=4, event="library")
         assert s.learner.library.path == other and other.exists()
         wait_until(client, lambda: client.any_markdown("other.sqlite"), "the new library in the panel")
 
@@ -263,3 +269,42 @@ def test_bad_values_from_a_browser_change_nothing(station):
         assert (s.learner.k, s.mode, s.level_index) == (1, "teach", 0)
         shown = wait_until(client, lambda: client.any_markdown("level:"), "the error in the panel")
         assert "color:#b00" in shown
+
+
+@pytest.fixture
+def real_time_station(make_station):
+    return make_station(1.0)
+
+
+def test_a_slow_browser_is_sent_fewer_newer_frames_and_catches_up_within_a_second(real_time_station):
+    """A browser that takes 0.1 s over each frame (a third of the loop's rate) while a bird flies: the
+    3D frames wait for it (app.pacing) instead of piling up, so when the world comes to rest it shows
+    the last state within a second."""
+    ws, s = real_time_station, real_time_station.session
+    slow = ViserTestClient(ws.port, frame_seconds=0.1)
+    try:
+        slow.wait_for(lambda: slow.node(SCREEN_NODE), what="the scene")
+        (client_id,) = ws.server.get_clients()
+        wait_until(slow, lambda: ws.pacer.lags().get(client_id), "the first round trip (the scene's first sending)")
+        before, pings = slow.received, len(ws.pacer.lags()[client_id])
+        bird = s.tablet.screen.bird_px()
+        assert s.teacher_drag_start(bird) and s.teacher_drag_end((bird[0] - 100.0, bird[1] + 30.0))
+        wait_until(slow, lambda: s.tablet.game.phase == "flying", "the bird flying")
+        wait_until(slow, lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", "the world at rest", 60)
+        at_rest = time.monotonic()
+        batch = next(b for key, b in ws.scene._batches.items() if key == "circle")
+        name, final = batch.handle.name, np.asarray(batch.last[0], np.float32).ravel()
+
+        def shows_final():
+            node = slow.node(name)
+            got = node and node["props"].get("batched_positions")
+            return got is not None and len(got) == len(final) and np.allclose(got, final, atol=1e-6)
+        wait_until(slow, shows_final, "the slow browser showing the bird at rest", 10)
+        caught_up = time.monotonic() - at_rest
+        assert caught_up <= 1.0, f"{caught_up:.2f} s behind"
+        assert ws.pacer.skipped > 0, "frames were skipped for it"
+        lags = ws.pacer.lags()[client_id][pings:]
+        assert lags and max(lags) < 1.0, f"round trips while the bird flew: {lags}"
+        assert slow.received - before < 0.5 * ws.frames, "fewer frames than the loop drew"
+    finally:
+        slow.close()
