@@ -133,7 +133,8 @@ def add_parser(bsub) -> None:
     p.add_argument("--teacher", choices=("novice", "skilled"), default="skilled")
     p.add_argument("--seeds", type=int, default=5, help="teaching runs per learner (seeds 0..S-1)")
     p.add_argument("--strategies", nargs="+", choices=STRATEGIES,
-                   help=f"default: {' '.join(DEFAULT_STRATEGIES)} (the paper's robots A, B, C)")
+                   help=f"default: {' '.join(DEFAULT_STRATEGIES)} (the paper's robots A, B, C; the ablations "
+                        "adaptive-copy, knn-adapt on request)")
     add_spec_argument(p)
     p.add_argument("--out", type=Path, default=Path("logs/bench-generalise"), help="report folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
