@@ -19,14 +19,13 @@ robots (`knn`, `random`, `lwr`) and the other weightings copy them.
 
 The `ask` learner's threshold is the only tuned parameter: the 70th percentile of the predicted error
 (g-hat) of the adaptive learner's own proposals, taught by the same kind of teacher on the tuning levels,
-so Darwin asks on roughly the 30% of states he is least sure of (the share the learner notes measured).
+so Darwin asks on roughly the 30% of states he is least sure of (the share the learner notes measured);
+`bench.tuning.tuned_parameters` sets it.
 """
 from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-
-import numpy as np
 
 import learner.mlkr  # noqa: F401  (registers the "softnn" strategy)
 import learner.relief  # noqa: F401  (registers the "rrelieff" strategy)
@@ -40,10 +39,6 @@ DEFAULT_STRATEGIES = ("adaptive", "knn", "random", "lwr", "rrelieff", "softnn", 
 STRATEGIES = DEFAULT_STRATEGIES + ("adaptive-copy", "knn-adapt")  # the ablations only when asked for
 RETRIEVER_OF = {"f2": "adaptive", "ask": "adaptive", "adaptive-copy": "adaptive", "knn-adapt": "knn"}
 ADAPTS = {"adaptive-copy": False, "knn-adapt": True}  # the ablations: reuse switched off or on
-ASK_QUANTILE = 0.7
-TUNING_NOTE = ("Tuned on them: the `ask` learner's help threshold, predicted error > {ask_threshold:.3f} "
-               "(the {ask_quantile:.0%} quantile of the adaptive learner's predicted error over "
-               "{ask_samples} proposals there).")
 
 
 def learner_spec(strategy: str, spec_xml: str = "") -> Spec:
@@ -64,17 +59,3 @@ def make_learner(strategy: str, library_path: Path, k: int, seed: int, spec_xml:
         darwin.fit()
     return darwin
 
-
-def tuned_parameters(tuning_levels: list[str], teacher: str, seed: int = 10_000, spec_xml: str = "") -> dict:
-    """The `ask` threshold from an adaptive learner taught on the tuning levels (never the evaluated ones),
-    with the given spec (default: the default spec)."""
-    from bench.protocol import run_job
-    from bench.results import Job
-
-    if not tuning_levels:
-        raise ValueError("the ask learner needs tuning levels to set its threshold (none given)")
-    done = run_job(Job(teacher=teacher, strategy="adaptive", seed=seed, levels=tuple(tuning_levels),
-                       queries_per_level=1, ks=(4,), reuses=("weighted-mean",), spec=spec_xml))
-    conf = [s["confidence"] for s in done.shots if s["phase"] == "darwin"]
-    return {"ask_threshold": float(np.quantile(conf, ASK_QUANTILE)), "ask_quantile": ASK_QUANTILE,
-            "ask_samples": len(conf)}

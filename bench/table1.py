@@ -11,13 +11,13 @@ import time
 from pathlib import Path
 
 from bench import results as R
-from bench.learners import DEFAULT_STRATEGIES, STRATEGIES, TUNING_NOTE, tuned_parameters
+from bench.learners import DEFAULT_STRATEGIES, STRATEGIES
 from bench.specs import learner_name, load_specs
 from bench.pool import run_jobs
 from bench.progress import ProgressBar
 from bench.protocol import REACH_BUDGET_S, run_task, task_label
 from bench.speed import machine
-from bench.tuning import TUNING_LEVELS, check_readable, check_separate, level_files
+from bench.tuning import TUNING_LEVELS, TUNING_NOTE, check_readable, check_separate, level_files, tuned_parameters
 
 SCATTER_STRATEGIES = ("adaptive", "knn")  # Fig. 8 compares Robot A and Robot B
 RAW_RESULTS = "results.pickle"  # every JobResult and the run's metadata, for further analysis

@@ -1,16 +1,25 @@
-"""Which levels the bench may tune on, and keeping them apart from the levels it evaluates on: a
-parameter chosen on a level set is never reported on that same set. The tuning levels ship in
+"""Which levels the bench may tune on, keeping them apart from the levels it evaluates on (a parameter
+chosen on a level set is never reported on that same set), and the one parameter tuned there: the `ask`
+learner's help threshold (`tuned_parameters`). The tuning levels ship in
 `bench/levels/` (Science Birds files written for this purpose, not among the bundled game levels)."""
 from __future__ import annotations
 
 import hashlib
 from pathlib import Path
 
+import numpy as np
+
+from bench.protocol import run_job
+from bench.results import Job
 from web_tablet.level import LevelError, load_level
 from web_tablet.levels import bundled_level_paths
 
 LEVELS_DIR = Path(__file__).resolve().parent / "levels"
 TUNING_LEVELS: tuple[str, ...] = tuple(str(p) for p in sorted(LEVELS_DIR.glob("tuning-*.xml")))
+ASK_QUANTILE = 0.7
+TUNING_NOTE = ("Tuned on them: the `ask` learner's help threshold, predicted error > {ask_threshold:.3f} "
+               "(the {ask_quantile:.0%} quantile of the adaptive learner's predicted error over "
+               "{ask_samples} proposals there).")
 
 
 def level_files(paths: list[str] | None) -> list[str]:
@@ -51,3 +60,15 @@ def check_separate(evaluation: list[str], tuning: list[str]) -> None:
     clash = [f"{p} (same as tuning level {tuned[_digest(p)]})" for p in evaluation if _digest(p) in tuned]
     if clash:
         raise ValueError("evaluation levels overlap the tuning levels: " + "; ".join(clash))
+
+
+def tuned_parameters(tuning_levels: list[str], teacher: str, seed: int = 10_000, spec_xml: str = "") -> dict:
+    """The `ask` threshold from an adaptive learner taught on the tuning levels (never the evaluated ones),
+    with the given spec (default: the default spec)."""
+    if not tuning_levels:
+        raise ValueError("the ask learner needs tuning levels to set its threshold (none given)")
+    done = run_job(Job(teacher=teacher, strategy="adaptive", seed=seed, levels=tuple(tuning_levels),
+                       queries_per_level=1, ks=(4,), reuses=("weighted-mean",), spec=spec_xml))
+    conf = [s["confidence"] for s in done.shots if s["phase"] == "darwin"]
+    return {"ask_threshold": float(np.quantile(conf, ASK_QUANTILE)), "ask_quantile": ASK_QUANTILE,
+            "ask_samples": len(conf)}
