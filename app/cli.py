@@ -6,11 +6,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app import log_cli
 from app import reach as app_reach
 from app import serve_cli
 from bench import cli as bench_cli
 from learner import cli as learner_cli
+from recording import cli as recording_cli
 from robot import cli as robot_cli
 from web_tablet import cli as tablet_cli
 
@@ -25,15 +25,17 @@ def build_parser() -> argparse.ArgumentParser:
     learner_cli.register(sub)
     app_reach.register(robot_cli.register(sub))
     bench_cli.register(sub, extra_speed_sections=_app_speed_sections)
-    log_cli.register(sub)
+    recording_cli.register(sub)
     serve_cli.register(sub)
     return parser
 
 
 def _app_speed_sections() -> dict:
-    from app import recorder_speed, speed, speed_classroom
+    from app import speed, speed_classroom
+    from recording import speed as recording_speed
 
-    return {"app": speed.section, "classroom": speed_classroom.section, "recorder": recorder_speed.section}
+    return {"app": speed.section, "classroom": speed_classroom.section,
+            "recorder": lambda: recording_speed.section(speed.workstation_cpu)}
 
 
 def main(argv: list[str] | None = None) -> int:

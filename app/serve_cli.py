@@ -72,7 +72,7 @@ def serve(args) -> int:
     print(f"teachpad: feature spec: {ws.spec_origin}", flush=True)
     ws.start()
     if ws.recorder is not None:  # SIGTERM finishes the recording; Ctrl-C goes through ws.stop()
-        from app.recorder import install_shutdown
+        from recording.writer import install_shutdown
 
         install_shutdown(ws.recorder, signals=(signal.SIGTERM,))
         print(f"teachpad: recording to {ws.recorder.path}", flush=True)

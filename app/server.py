@@ -23,7 +23,7 @@ from app.motion import MotionPlayer
 from app.pacing import Pacer
 from app.page_files import PageFiles
 from app.panel import Panel
-from app.recorder import record_session
+from recording.writer import record_session
 from app.scene import Scene
 from app.session import Session, Settings
 from app.layout import add_game_window
@@ -106,7 +106,7 @@ class Workstation:
                  time_scale: float = 1.0, logs_dir: Path | None = None, working_folder: Path | None = None,
                  token=AUTO_TOKEN, udp_sign: bool = False, tablet_port: int = 0):
         """`time_scale` > 1 plays the session faster than real time (for tests and benchmarks);
-        `logs_dir`: record the session there (app.recorder), None: no recording; the panel may
+        `logs_dir`: record the session there (recording.writer), None: no recording; the panel may
         read and write files in `working_folder` (default: the current one) and the library's folder;
         `token`: the secret every client must hold (a string), None for none; by default one is made
         when `host` is not loopback; `udp_sign`: the UDP link signs its datagrams with the token and

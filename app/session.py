@@ -19,7 +19,7 @@ for a demonstration instead of guessing. A drag the tablet refuses is answered w
 Threads: browsers' drags arrive on viser's event loop, the 30 Hz loop calls `tick()`; both take the
 session's lock. Every learner call runs on the learner thread (app.worker), so weight fitting and
 re-encoding never stall the scene. Observers: `subscribe(callback)`; `callback(topic, payload)` runs
-on the event thread (app.events). Topics (names and fields follow app.recorder_topics):
+on the event thread (app.events). Topics (names and fields follow recording.topics):
 
 - `/tablet/state`, `/tablet/touch`, `/tablet/shot_result`: every packet, `xml` verbatim plus header fields
 - `/learner/case_added` (case_id, library_size, state_xml, touch_xml, provenance),
@@ -27,7 +27,7 @@ on the event thread (app.events). Topics (names and fields follow app.recorder_t
   provenance, outcome, retrieved, strategy, level, score_gained, log_score),
   `/learner/retrieval` (strategy, k, state_xml: the query packet, case_ids, distances, weights, confidence,
   solution, seed: what broke ties, fit: the number of the fit that answered), outcomes as
-  `app.replay.outcome_dict` (score, killed, success, log_score), `/learner/weights` (weights, n_cases,
+  `recording.learner_state.outcome_dict` (score, killed, success, log_score), `/learner/weights` (weights, n_cases,
   n_trials: what the fit saw, fit: its number, method), `/learner/spec` (xml, sha256, task, re_encoded)
 - `/session/mode` (mode, level, level_index, strategy, k): mode, level or learner setting changed
 - `/session/event` (event, details): `turn` (Darwin's starts), `touch_down` (his finger on the screen),
@@ -54,7 +54,7 @@ from pathlib import Path
 from app.events import EventBus
 from app.inflight import settle
 from app.motion import MotionPlayer
-from app.replay import outcome_dict
+from recording.learner_state import outcome_dict
 from app.frame import Aim, FrameView, GameView
 from app.worker import LearnerThread
 from web_tablet.ballistics import solution_launch

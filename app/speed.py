@@ -226,3 +226,35 @@ def section() -> list[Measurement]:
         finally:
             ws.stop()
     return out
+
+
+def workstation_cpu(tmp: Path, record: bool, seconds: float) -> float:
+    """Process CPU seconds per wall second of a workstation with one client while Darwin plays turn
+    after turn for `seconds` (the session's busiest state: motion, joint states and /tf at 30 Hz),
+    recording or not (`recording.speed` compares the two)."""
+    from app.server import Workstation
+    from app.session import Settings
+
+    tmp.mkdir(parents=True, exist_ok=True)
+    tag = "on" if record else "off"
+    ws = Workstation(port=0, library_path=tmp / f"ab-{tag}.sqlite", logs_dir=tmp / f"ab-{tag}" if record else None,
+                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
+    try:
+        client = Browser(ws.port)
+        _wait(lambda: ws.server.get_clients())
+        s = ws.session
+        _wait(lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", 30)
+        _teacher_shot(s)
+        s.worker.wait_idle()
+        c0, t0 = time.process_time(), time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            _wait(lambda: s.phase in ("teacher", "over"), 30)
+            if s.phase == "over" or s.tablet.game.phase != "aiming":
+                s.restart_level()
+            s.start_darwin_turn()
+            _wait(lambda: s.phase not in ("teacher",), 2)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+        client.close()
+    finally:
+        ws.stop()
+    return cpu / wall

@@ -14,8 +14,8 @@ from mcap.reader import NonSeekingReader, SeekingReader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from app.recorder import Attachment, Recorder
-from app.recorder_tf import RobotTransforms
+from recording.transforms import RobotTransforms
+from recording.writer import Attachment, Recorder
 from app.server import default_spec_path
 from robot.model import SITTING_POSE, URDF_PATH
 from web_tablet.level import load_level

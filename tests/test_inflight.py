@@ -10,8 +10,8 @@ import textwrap
 
 from app.inflight import INTERRUPTED, settle
 from children import Deadline
-from app.log_reader import read_log
-from app.recorder import record_session
+from recording.reader import read_log
+from recording.writer import record_session
 from app.motion import MotionPlayer
 from app.server import default_spec_path
 from app.session import Session, Settings

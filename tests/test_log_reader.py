@@ -5,8 +5,9 @@ import pytest
 from mcap.reader import make_reader
 
 from app.cli import main
-from app.log_reader import LogError, is_finished, read_log, recover, recover_unfinished
-from app.recorder import Recorder
+from recording.reader import LogError, is_finished, read_log
+from recording.recover import recover, recover_unfinished
+from recording.writer import Recorder
 
 CASE = {"state_xml": "<state/>", "touch_xml": "<touch/>", "provenance": {"source": "teacher"}}
 

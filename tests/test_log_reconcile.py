@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import time
 
-from app.log_reader import read_log, recover
-from app.recorder import Attachment, Recorder
-from app.replay import SPEC_ATTACHMENT, as_stored, learner_metadata
+from recording.learner_state import SPEC_ATTACHMENT, as_stored, learner_metadata
+from recording.reader import read_log
+from recording.recover import recover
+from recording.writer import Attachment, Recorder
 from app.server import default_spec_path
 from learner.core import Learner
 from learner.library import CaseLibrary

@@ -9,7 +9,8 @@ from mcap.reader import make_reader
 
 import log_corpus
 from app.cli import main
-from app.log_reader import is_finished, read_log, recover, recover_unfinished
+from recording.reader import is_finished, read_log
+from recording.recover import recover, recover_unfinished
 
 
 @pytest.fixture(scope="module")

@@ -10,9 +10,9 @@ import pytest
 from PIL import Image
 
 from app.cli import main
-from app.log_reader import read_log
-from app.log_summary import IDLE_GAP_S, summarize
-from app.recorder import Recorder
+from recording.reader import read_log
+from recording.summary import IDLE_GAP_S, summarize
+from recording.writer import Recorder
 
 CASE = {"state_xml": "<state/>", "touch_xml": "<touch/>", "provenance": {"source": "teacher"}}
 
@@ -98,7 +98,7 @@ def test_layout_names_only_recorded_fields(tmp_path, capsys):
     assert urdf["layerId"] == "foxglove.Urdf" and urdf["filePath"].endswith("darwin.urdf")
     paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]
     assert "/learner/metrics.library_size" in paths
-    from app.log_layout import _path
+    from recording.layout import _path
 
     with pytest.raises(ValueError, match="does not write"):
         _path("/learner/metrics", "no_such_field", "x")
@@ -107,7 +107,7 @@ def test_layout_names_only_recorded_fields(tmp_path, capsys):
 def test_readme_documents_every_topic():
     from pathlib import Path
 
-    from app.recorder_topics import TOPICS
+    from recording.topics import TOPICS
 
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     section = readme[readme.index("## Recordings"):]

@@ -11,10 +11,10 @@ import pinocchio as pin
 import pytest
 from mcap.reader import make_reader
 
-from app.log_reader import read_log
-from app.recorder import Attachment, Recorder, log_path, start_recording
-from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model, room_model
-from app.recorder_topics import TOPICS
+from recording.reader import read_log
+from recording.topics import TOPICS
+from recording.transforms import RobotStream, RobotTransforms, robot_description, robot_model, room_model
+from recording.writer import Attachment, Recorder, log_path, start_recording
 from robot.model import SITTING_POSE, URDF_PATH, DarwinModel
 from robot.scene import default_scene
 
@@ -301,7 +301,7 @@ def test_robot_stream_rates(tmp_path):
 
 def test_attach_recorder_records_what_the_session_publishes(tmp_path):
     from app.events import EventBus
-    from app.recorder import attach_recorder
+    from recording.writer import attach_recorder
 
     bus = EventBus()
     path = tmp_path / "bus.mcap"

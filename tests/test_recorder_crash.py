@@ -10,13 +10,14 @@ import textwrap
 
 import pytest
 
-from app.log_reader import in_use, is_finished, read_log, recover, recover_unfinished
+from recording.reader import in_use, is_finished, read_log
+from recording.recover import recover, recover_unfinished
 from children import Deadline
 
 # What every child starts with: a Recorder that reports each flush (after it reached the file) on stdout.
 REPORTING = textwrap.dedent("""
     import sys, threading
-    from app.recorder import Recorder
+    from recording.writer import Recorder
 
     out = threading.Lock()
 
@@ -34,7 +35,7 @@ REPORTING = textwrap.dedent("""
 # The child: a thread streaming state packets, the main thread committing cases; then it says "ready"
 # and keeps streaming.
 CHILD = REPORTING + textwrap.dedent("""
-    from app.recorder import install_shutdown
+    from recording.writer import install_shutdown
 
     rec = Reporting(sys.argv[1], session_id="crash", flush_interval_s=float(sys.argv[3]))
     if sys.argv[4] == "handlers":
@@ -162,8 +163,8 @@ SESSION_CHILD = REPORTING + textwrap.dedent("""
     import random
     from pathlib import Path
     import web_tablet
-    from app.recorder import Attachment
-    from app.replay import SPEC_ATTACHMENT, learner_metadata
+    from recording.learner_state import SPEC_ATTACHMENT, learner_metadata
+    from recording.writer import Attachment
     from learner.core import Learner
     from learner.library import CaseLibrary
     from web_tablet.level import load_level
@@ -203,7 +204,7 @@ SESSION_CHILD = REPORTING + textwrap.dedent("""
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_kill_9_mid_teaching_recovers_every_committed_case(tmp_path, seed):
-    from app.replay import replay, verify
+    from recording.replay import replay, verify
     from learner.library import CaseLibrary
 
     path, library = tmp_path / "teach.mcap", tmp_path / "library.sqlite"

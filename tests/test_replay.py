@@ -12,10 +12,10 @@ import pytest
 
 import web_tablet
 from app.cli import main
-from app.log_reader import read_log
-from app.recorder import Attachment, Recorder
-from app.replay import (LIBRARY_ATTACHMENT, SPEC_ATTACHMENT, ReplayError, learner_metadata, library_snapshot,
-                        replay, verify)
+from recording.learner_state import LIBRARY_ATTACHMENT, SPEC_ATTACHMENT, learner_metadata, library_snapshot
+from recording.reader import read_log
+from recording.replay import ReplayError, replay, verify
+from recording.writer import Attachment, Recorder
 from learner.core import Learner
 from learner.library import CaseLibrary
 from web_tablet.level import load_level
@@ -319,7 +319,7 @@ def test_fits_and_retrievals_that_crossed_in_the_session_replay_exactly(tmp_path
 
 def _replays_with_mismatch(tmp_path, path, retrievals) -> bool:
     """Rewrite the recording with these retrieval payloads; does `teachpad replay` exit 1?"""
-    from app.log_reader import rewrite
+    from recording.recover import rewrite
 
     got = read_log(path)
     it = iter(retrievals)

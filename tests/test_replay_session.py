@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from app import tablet_space
-from app.log_reader import is_finished, read_log
+from recording.reader import is_finished, read_log
 from app.motion import MotionPlayer
-from app.recorder import record_session
-from app.replay import replay, verify
+from recording.replay import replay, verify
+from recording.writer import record_session
 from app.scene import SCREEN_NODE
 from app.server import Workstation, default_spec_path
 from app.session import Session, Settings

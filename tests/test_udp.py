@@ -232,7 +232,7 @@ def test_binds_the_host_it_is_given(peer):
 
 
 def test_workstation_sends_the_heaviest_level_and_shows_and_records_its_counters(tmp_path, peer, stranger):
-    from app.log_reader import read_log
+    from recording.reader import read_log
     from app.server import Workstation
 
     if not HEAVIEST.exists():

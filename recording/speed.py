@@ -8,7 +8,8 @@
   a random moment, the file is recovered, and the loss is the time between the last message it recorded
   and the last one recovered, and any library event whose record() had returned;
 - recovery speed and the file size per session hour.
-The app includes `section` among its bench sections (bench cannot import the app).
+The app includes `section` among its bench sections (bench cannot import the app), and gives it the
+workstation to measure (recording does not import the app).
 """
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ FRAME_HZ = 30.0
 STATE_EVERY = 3  # state packets at 10 Hz
 STREAM_RATE = FRAME_HZ * (2 + 1 / STATE_EVERY)  # stream messages per second: joint states, /tf, states
 KILL_RUNS = 5
+AB_SECONDS = 5.0  # one run of the workstation, recording or not
+AB_PAIRS = 2
 STATE_XML = ("<state seq='{seq}' time='1.0' level='01-direct' levelIndex='0' attempt='1' score='0' birdsLeft='3' "
              "pigsLeft='2' phase='aiming'><slingshot x='-8.0' y='-2.5' anchorX='-8.15' anchorY='-1.7'/><birds>"
              + "".join(f"<bird id='bird{i}' type='BirdRed' state='waiting' x='-9.{i}' y='-3.2'/>" for i in range(3))
@@ -57,11 +60,14 @@ def _per_call(fn, n: int) -> float:
     return (time.perf_counter() - t0) / n
 
 
-def section():
+def section(workstation=None):
+    """The recorder's measurements; `workstation(folder, record, seconds)` (the app's `app.speed.workstation_cpu`,
+    given by the app: recording does not import it) adds the recording overhead on the real workstation."""
     from bench.speed import Measurement
-    from app.log_reader import read_log, recover
-    from app.recorder import Recorder
-    from app.recorder_tf import RobotTransforms
+    from recording.reader import read_log
+    from recording.recover import recover
+    from recording.transforms import RobotTransforms
+    from recording.writer import Recorder
 
     out: list[Measurement] = []
     sec = "recorder"
@@ -94,17 +100,8 @@ def section():
                 Measurement(sec, "file size per session hour, Darwin moving", size / (frames / FRAME_HZ) * 3600 / 1e6,
                             "MB")]
 
-        ab = {False: [], True: []}
-        for i in range(AB_PAIRS):  # alternated, so a slow spell of the machine hits both
-            for record in (False, True):
-                ab[record].append(workstation_cpu(Path(d) / f"{i}", record))
-        off, on = statistics.median(ab[False]), statistics.median(ab[True])
-        out += [Measurement(sec, "workstation CPU per second, Darwin playing, not recording", off * 1e3, "ms/s"),
-                Measurement(sec, "workstation CPU per second, Darwin playing, recording", on * 1e3, "ms/s"),
-                Measurement(sec, "recording overhead on the workstation's CPU", 100 * (on - off) / off, "%",
-                            target="< 5 %", note=f"medians of {AB_PAIRS} alternated runs of {AB_SECONDS:.0f} s; "
-                            "the spread between runs is of the same order")]
-
+        if workstation is not None:
+            out += overhead(workstation, Path(d))
         runs = [kill9_loss(Path(d) / f"killed{i}.mcap", seed=i) for i in range(KILL_RUNS)]
         lost = sorted(r["lost_s"] for r in runs)
         stream = sorted(r["stream_lost_s"] for r in runs)
@@ -135,6 +132,23 @@ def section():
     return out
 
 
+def overhead(workstation, tmp: Path) -> list:
+    """The workstation's CPU while Darwin plays, recording and not, in alternated runs."""
+    from bench.speed import Measurement
+
+    sec = "recorder"
+    ab = {False: [], True: []}
+    for i in range(AB_PAIRS):  # alternated, so a slow spell of the machine hits both
+        for record in (False, True):
+            ab[record].append(workstation(tmp / f"{i}", record, AB_SECONDS))
+    off, on = statistics.median(ab[False]), statistics.median(ab[True])
+    return [Measurement(sec, "workstation CPU per second, Darwin playing, not recording", off * 1e3, "ms/s"),
+            Measurement(sec, "workstation CPU per second, Darwin playing, recording", on * 1e3, "ms/s"),
+            Measurement(sec, "recording overhead on the workstation's CPU", 100 * (on - off) / off, "%",
+                        target="< 5 %", note=f"medians of {AB_PAIRS} alternated runs of {AB_SECONDS:.0f} s; "
+                        "the spread between runs is of the same order")]
+
+
 def library_event(n: int) -> tuple[str, dict]:
     """The n-th library event of the kill -9 child, every kind in turn, each carrying `n`."""
     kinds = [("/learner/case_added", {**CASE, "case_id": n}),
@@ -150,9 +164,9 @@ def library_event(n: int) -> tuple[str, dict]:
 
 CHILD = """
 import sys
-from app.recorder import Recorder
-from app.recorder_speed import _frame, library_event
-from app.recorder_tf import RobotTransforms
+from recording.speed import _frame, library_event
+from recording.transforms import RobotTransforms
+from recording.writer import Recorder
 rec = Recorder(sys.argv[1], session_id="killed")
 tr = RobotTransforms()
 i = n = 0
@@ -176,8 +190,9 @@ def kill9_loss(path: Path, seed: int | None = None) -> dict:
     stream at its rates (`stream_lost_s`), the wall time from the last message kept to the last one
     recorded (`lost_s`: on a loaded machine it also holds time the child was not scheduled at all), and
     library events whose record() had returned."""
-    from app.log_reader import read_log, recover
-    from app.recorder import is_library_event
+    from recording.reader import read_log
+    from recording.recover import recover
+    from recording.writer import is_library_event
 
     frames = random.Random(seed).randint(90, 240)
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path)], stdout=subprocess.PIPE, text=True)
@@ -204,39 +219,3 @@ def kill9_loss(path: Path, seed: int | None = None) -> dict:
             "stream_lost_s": lost_messages / STREAM_RATE, "events": events,
             "events_lost": len(set(range(1, events + 1)) - recorded), "recover_s": recover_s,
             "recovered": report.recovered}
-
-
-AB_SECONDS = 5.0
-AB_PAIRS = 2
-
-
-def workstation_cpu(tmp: Path, record: bool) -> float:
-    """Process CPU seconds per wall second of a workstation with one client while Darwin plays turn
-    after turn (the session's busiest state: motion, joint states and /tf at 30 Hz), recording or not."""
-    from app.server import Workstation
-    from app.session import Settings
-    from app.speed import Browser, _teacher_shot, _wait
-
-    tmp.mkdir(parents=True, exist_ok=True)
-    tag = "on" if record else "off"
-    ws = Workstation(port=0, library_path=tmp / f"ab-{tag}.sqlite", logs_dir=tmp / f"ab-{tag}" if record else None,
-                     settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
-    try:
-        client = Browser(ws.port)
-        _wait(lambda: ws.server.get_clients())
-        s = ws.session
-        _wait(lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", 30)
-        _teacher_shot(s)
-        s.worker.wait_idle()
-        c0, t0 = time.process_time(), time.perf_counter()
-        while time.perf_counter() - t0 < AB_SECONDS:
-            _wait(lambda: s.phase in ("teacher", "over"), 30)
-            if s.phase == "over" or s.tablet.game.phase != "aiming":
-                s.restart_level()
-            s.start_darwin_turn()
-            _wait(lambda: s.phase not in ("teacher",), 2)
-        cpu, wall = time.process_time() - c0, time.perf_counter() - t0
-        client.close()
-    finally:
-        ws.stop()
-    return cpu / wall

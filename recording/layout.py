@@ -4,7 +4,7 @@ Foxglove *Layouts -> Import from file...* and open a `logs/*.mcap`.
 Panels: a 3D view of Darwin (URDF layer reading this machine's `robot_assets/darwin.urdf`, posed by
 `/tf`; the recording's own `/robot/model` shows the same geometry without the file: toggle it on), plots of the case library's growth and of Darwin's scores (`/learner/metrics`), the learned
 weights (`/learner/weights`), state transitions of his emotion and of the session's events, and raw
-views of the last retrieval and the last touch. Generated from `app.recorder_topics`, so the topic and
+views of the last retrieval and the last touch. Generated from `recording.topics`, so the topic and
 field names cannot drift from what the recorder writes.
 """
 from __future__ import annotations
@@ -12,8 +12,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from app.recorder_tf import WORLD_FRAME
-from app.recorder_topics import TOPICS
+from recording.topics import TOPICS
+from recording.transforms import WORLD_FRAME
 
 
 def _path(topic: str, field: str, label: str) -> dict:

@@ -6,10 +6,13 @@ the tests validate recorded messages against these schemas. Every message is JSO
 schema. Foxglove's well-known types (`foxglove.FrameTransforms`, `foxglove.JointStates`,
 `foxglove.RobotDescription`) use Foxglove's exact schema names and field names, because Foxglove
 recognises a type by its schema name. Our own schemas allow extra fields, so a producer may add
-information without a format change; a breaking change bumps `LOG_FORMAT_VERSION`.
+information without a format change; a breaking change bumps `LOG_FORMAT_VERSION`. `encode()` is how
+every message is written (compact JSON), by the writer and by recovery alike.
 """
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import dataclass
 
 LOG_FORMAT_VERSION = "1"
@@ -201,3 +204,21 @@ def topic(name: str) -> Topic:
         return TOPICS[name]
     except KeyError:
         raise ValueError(f"unknown recording topic {name!r}; known: {', '.join(TOPICS)}") from None
+
+
+def encode(payload: dict) -> bytes:
+    """Compact JSON; a non-finite float (which JSON cannot hold) becomes null."""
+    try:
+        return json.dumps(payload, separators=(",", ":"), allow_nan=False).encode()
+    except ValueError:
+        return json.dumps(_finite(payload), separators=(",", ":"), allow_nan=False).encode()
+
+
+def _finite(value):
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value

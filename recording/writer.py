@@ -1,7 +1,7 @@
 """The session recorder: every packet, case, retrieval, motion and behaviour of a session into one MCAP file.
 
 `logs/<YYYY-mm-ddTHH-MM-SS>-<id>.mcap`, JSON messages with the jsonschema schemas of
-`app.recorder_topics`, zstd chunks, attachments (feature spec, URDF, levels) and metadata (software
+`recording.topics`, zstd chunks, attachments (feature spec, URDF, levels) and metadata (software
 version, learner settings).
 
 Crash safety, as measured in the project's MCAP notes: mcap's writer keeps a whole chunk in memory, so a
@@ -14,14 +14,13 @@ under load a fsync takes tens of milliseconds, and the session's thread would wa
 most the library events of those milliseconds from the recording, which recovery then takes from the
 SQLite library (WAL, synchronous=FULL: every committed case is on disk). `close()` finishes the file (summary, indexes, footer); it runs at exit and on
 SIGTERM/SIGINT. While a file is being written it holds an exclusive `flock`, so the recovery of unfinished
-logs at start (`app.log_reader.recover_unfinished`) never touches a live recording.
+logs at start (`recording.recover.recover_unfinished`) never touches a live recording.
 """
 from __future__ import annotations
 
 import atexit
 import json
 import logging
-import math
 import mimetypes
 import os
 import platform
@@ -38,8 +37,12 @@ from typing import Iterable
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
-from app.log_summary import Tally
-from app.recorder_topics import LOG_FORMAT_VERSION, TOPICS, topic
+from recording.learner_state import LIBRARY_ATTACHMENT, SPEC_ATTACHMENT, as_stored, learner_metadata, library_snapshot
+from recording.reader import read_log
+from recording.reconcile import library_events
+from recording.recover import recover_unfinished
+from recording.summary import Tally
+from recording.topics import LOG_FORMAT_VERSION, TOPICS, encode, topic
 
 try:  # POSIX advisory locks; without them a live file is recognised only by its name being ours
     import fcntl
@@ -57,7 +60,7 @@ LIBRARY_TOPICS = ("/learner/case_added", "/learner/trial", "/learner/case_revise
 
 def is_library_event(name: str, payload: dict) -> bool:
     """Does this message record a change of the case library (flushed at once, then fsynced)? The topics
-    so marked in `app.recorder_topics`, and the session's library actions (clear, new, open)."""
+    so marked in `recording.topics`, and the session's library actions (clear, new, open)."""
     return topic(name).library_changing or (name == "/session/event" and payload.get("event") == "library")
 
 
@@ -88,24 +91,6 @@ def log_path(logs_dir: str | os.PathLike, session_id: str, start: float | None =
     return Path(logs_dir) / f"{stamp}-{session_id}.mcap"
 
 
-def encode(payload: dict) -> bytes:
-    """Compact JSON; a non-finite float (which JSON cannot hold) becomes null."""
-    try:
-        return json.dumps(payload, separators=(",", ":"), allow_nan=False).encode()
-    except ValueError:
-        return json.dumps(_finite(payload), separators=(",", ":"), allow_nan=False).encode()
-
-
-def _finite(value):
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
-
-
 class Recorder:
     """Writes one session to one MCAP file. `record()` may be called from any thread."""
 
@@ -134,7 +119,7 @@ class Recorder:
         self._writer.start(profile="", library=f"teachpad/{software_version()}")
         self._channels: dict[str, int] = {}
         self._sequences: dict[str, int] = {}
-        for name in TOPICS:  # in table order: schema and channel i are topic i (see log_reader)
+        for name in TOPICS:  # in table order: schema and channel i are topic i (see recording.reader)
             self._channel(name)
         self._write_metadata(metadata or {})
         for a in attachments:
@@ -324,13 +309,12 @@ class Recorder:
 
 def attach_recorder(session, recorder: Recorder, robot_stream=None, first_events=()):
     """Record everything `session` publishes (its `subscribe(callback)` hook, topics of
-    `app.recorder_topics`). Joint states arrive as `{"names": [...], "positions": [...]}` and are recorded
+    `recording.topics`). Joint states arrive as `{"names": [...], "positions": [...]}` and are recorded
     as `foxglove.JointStates` plus `/tf` from the robot's kinematics; cases, trials and revisions are
     completed with what the session's library stored for them; each level file is attached the
     first time it is played (when the session has `levels`), each applied spec as `feature_spec-NN.xml`. `first_events` are (topic, payload) pairs
     handled as if published before everything else. Returns the unsubscribe function."""
-    from app.recorder_tf import RobotStream
-    from app.replay import as_stored
+    from recording.transforms import RobotStream
 
     stream = robot_stream or RobotStream(recorder)
     unknown: set[str] = set()
@@ -379,8 +363,7 @@ def record_session(session, logs_dir: str | os.PathLike | None = "logs", room=No
     settings as metadata, record the robot description and the session's current mode, and subscribe
     to its events. `room` (robot.scene.Scene) places Darwin's torso in the world for `/tf`. The caller
     closes the recorder after `session.close()` (so every event is delivered first)."""
-    from app.recorder_tf import RobotStream, RobotTransforms, robot_description, robot_model, room_model
-    from app.replay import LIBRARY_ATTACHMENT, SPEC_ATTACHMENT, learner_metadata, library_snapshot
+    from recording.transforms import RobotStream, RobotTransforms, robot_description, robot_model, room_model
     from robot.model import URDF_PATH
 
     learner = session.learner
@@ -426,9 +409,6 @@ def _in_flight_events(session) -> list[tuple[str, dict]]:
 def _complete_from_library(recorder: Recorder) -> None:
     """At the end of a session: record what the library committed that the session never announced
     (a job finished as the session closed), as recovery would, then the end of the session."""
-    from app.log_reader import read_log
-    from app.log_reconcile import library_events
-
     if recorder.sync():
         try:
             events, _ = library_events(read_log(recorder.path))
@@ -464,8 +444,6 @@ def start_recording(logs_dir: str | os.PathLike = "logs", session_id: str | None
                     shutdown_handlers: bool = True) -> Recorder:
     """What a session calls at start: recover any unfinished log in `logs_dir`, open a new recording,
     and (from the main thread) finish it at exit and on SIGTERM/SIGINT."""
-    from app.log_reader import recover_unfinished
-
     if recover:
         for report in recover_unfinished(logs_dir):
             log.warning("recorder: %s", report.describe())

@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from app import log_summary
-from app.log_reader import LogError, read_log, recover
+from recording import summary as log_summary
+from recording.reader import LogError, read_log
+from recording.recover import recover
 
 
 def register(sub) -> None:
@@ -30,7 +31,7 @@ def register(sub) -> None:
                      help="the layout JSON to write (default teachpad_layout.json)")
     lay.set_defaults(func=run_layout)
 
-    from app import replay  # needs the learner; the other commands do not
+    from recording import replay  # needs the learner; the other commands do not
 
     replay.register(sub)
 
@@ -72,7 +73,7 @@ def run_summary(args) -> int:
 
 
 def run_layout(args) -> int:
-    from app.log_layout import write_layout
+    from recording.layout import write_layout
     from robot.model import URDF_PATH
 
     write_layout(args.out, URDF_PATH)

@@ -116,7 +116,7 @@ CSV_FIELDS = ["t_s", "event", "level", "strategy", "library_size", "demonstratio
 
 
 def summarize(recording) -> Summary:
-    """The summary of an `app.log_reader.Recording`."""
+    """The summary of an `recording.reader.Recording`."""
     messages = list(recording.log_messages())
     t0 = messages[0].log_time if messages else 0
     counts: dict[str, int] = {}

@@ -20,6 +20,8 @@ import json
 import time
 from pathlib import Path
 
+from recording.learner_state import LIBRARY_ATTACHMENT, outcome_dict
+
 LATE_S = 10.0  # a dead process commits nothing: later cases belong to another session
 
 
@@ -37,7 +39,6 @@ def library_events(recording) -> tuple[list[tuple[str, int, dict]], str]:
     path, task = meta.get("library", ""), meta.get("task", "")
     if not path or not task or not Path(path).is_file():
         return [], f"no library file to reconcile with ({path or 'none named'})"
-    from app.replay import LIBRARY_ATTACHMENT, outcome_dict
     from learner.library import CaseLibrary
 
     start_ids = {row["id"] for row in json.loads(recording.attachment(LIBRARY_ATTACHMENT) or b"[]")}
