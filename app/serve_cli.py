@@ -8,11 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
-DEFAULT_HOST = "127.0.0.1"
-DEFAULT_PORT = 8080
-DEFAULT_LIBRARY = Path("logs") / "library.sqlite"
-DEFAULT_LOGS = Path("logs")
-MIN_TOKEN_CHARS = 8
+from app.defaults import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_LOGS, DEFAULT_PORT, MIN_TOKEN_CHARS
 
 
 def register(sub) -> None:
@@ -23,9 +19,9 @@ def register(sub) -> None:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--host", default=DEFAULT_HOST, help="address to listen on (default 127.0.0.1); beyond "
+    p.add_argument("--host", default=DEFAULT_HOST, help=f"address to listen on (default {DEFAULT_HOST}); beyond "
                    "loopback every client needs the token printed at start")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT, help="HTTP/websocket port (default 8080)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"HTTP/websocket port (default {DEFAULT_PORT})")
     p.add_argument("--tablet-port", type=int, metavar="PORT",
                    help="the tablet device page's port (default: --port + 1; 0 picks a free one)")
     p.add_argument("--levels", nargs="*", default=[], metavar="PATH",
@@ -39,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "(default 127.0.0.1:PORT+1)")
     p.add_argument("--udp-sign", action="store_true",
                    help="sign every datagram with HMAC-SHA256 of the token and take only signed ones")
-    p.add_argument("--logs", type=Path, default=DEFAULT_LOGS, help="where session recordings go (default logs/)")
+    p.add_argument("--logs", type=Path, default=DEFAULT_LOGS, help=f"where session recordings go (default {DEFAULT_LOGS}/)")
     p.add_argument("--no-record", action="store_true", help="do not record the session")
     token = p.add_mutually_exclusive_group()
     token.add_argument("--token", help="the secret every client must hold (default: a new one at each start "

@@ -18,6 +18,7 @@ import numpy as np
 
 from app import tablet_space
 from app.access import Access, guarded_server, is_loopback, new_token, url_with_token
+from app.defaults import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_PORT, default_spec_path
 from app.memory import Releaser
 from app.motion import MotionPlayer
 from app.pacing import Pacer
@@ -28,7 +29,6 @@ from app.scene import Scene
 from app.session import Session, Settings
 from app.layout import add_game_window
 from app.tablet_page import TabletPage
-from app.serve_cli import DEFAULT_HOST, DEFAULT_LIBRARY, DEFAULT_PORT
 from app.udp import UdpLink
 
 FRAME_HZ = 30.0
@@ -39,12 +39,6 @@ log = logging.getLogger(__name__)
 TASK = "slingshot"
 LINK_REPORT_S = 1.0     # the UDP link's counters reach the panel and the recording at most this often
 AUTO_TOKEN = object()   # a token of its own when listening beyond loopback, none on loopback
-
-
-def default_spec_path() -> Path:
-    import web_tablet
-
-    return Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
 
 
 def read_spec(path: Path):

@@ -102,7 +102,7 @@ def apply_section(tmp: Path) -> list[Measurement]:
     """Demonstrations committed one after another while a spec is applied to a library of
     `APPLY_CASES` cases as the workstation applies it (evaluated under its budget in a child process,
     then `Learner.apply_spec`): each commit's wall time, and how long the switch held the library."""
-    from app.server import default_spec_path
+    from app.defaults import default_spec_path
     from learner.budget import Sample, encode_within_budget
     from learner.core import Learner
     from learner.library import CaseLibrary

@@ -30,6 +30,7 @@ from websockets.asyncio.server import ServerConnection, serve
 from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
 
+from app.defaults import DEFAULT_HOST
 from app.frame import (GROUND, SKY, SLINGSHOT_PARTS, FrameView, KIND_COLOURS, aim_line_px, band_anchors_px,
                        colour_of, drawable_fits, hud_label, trajectory_px)
 from web_tablet import catalog
@@ -138,7 +139,7 @@ class _Page:
 class TabletPage:
     """The page's server, on its own thread and event loop; `publish(view)` from the 30 Hz loop."""
 
-    def __init__(self, session, access, host: str = "127.0.0.1", port: int = 0):
+    def __init__(self, session, access, host: str = DEFAULT_HOST, port: int = 0):
         """`access`: the workstation's app.access.Access, checked before every request (same origin,
         loopback Host, off loopback the token: the cookie the teacher's page set holds for this port
         too, since cookies are per host)."""

@@ -32,7 +32,7 @@ import threading
 from dataclasses import dataclass, field, fields
 from typing import Callable
 
-from app.serve_cli import DEFAULT_HOST
+from app.defaults import DEFAULT_HOST
 
 MAX_DATAGRAM = 65_507        # bytes: 65,535 - 8 (UDP header) - 20 (IPv4 header)
 SIGNATURE_PREFIX = b"\n<!--hmac-sha256:"

@@ -16,7 +16,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from recording.transforms import RobotTransforms
 from recording.writer import Attachment, Recorder
-from app.server import default_spec_path
+from app.defaults import default_spec_path
 from robot.model import SITTING_POSE, URDF_PATH
 from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths

@@ -13,7 +13,7 @@ from children import Deadline
 from recording.reader import read_log
 from recording.writer import record_session
 from app.motion import MotionPlayer
-from app.server import default_spec_path
+from app.defaults import default_spec_path
 from app.session import Session, Settings
 from learner.core import Learner
 from learner.library import CaseLibrary
@@ -25,7 +25,7 @@ from web_tablet.levels import bundled_level_paths
 # while its last shot flies; with "finish" it plays that shot out too and prints its outcome.
 CHILD = textwrap.dedent("""
     import sys, threading
-    from app.server import default_spec_path
+    from app.defaults import default_spec_path
     from learner.core import Learner
     from learner.library import CaseLibrary
     from web_tablet.level import load_level

@@ -8,7 +8,7 @@ from recording.learner_state import SPEC_ATTACHMENT, as_stored, learner_metadata
 from recording.reader import read_log
 from recording.recover import recover
 from recording.writer import Attachment, Recorder
-from app.server import default_spec_path
+from app.defaults import default_spec_path
 from learner.core import Learner
 from learner.library import CaseLibrary
 from web_tablet.level import load_level

@@ -14,7 +14,8 @@ from app.motion import MotionPlayer
 from recording.replay import replay, verify
 from recording.writer import record_session
 from app.scene import SCREEN_NODE
-from app.server import Workstation, default_spec_path
+from app.defaults import default_spec_path
+from app.server import Workstation
 from app.session import Session, Settings
 from learner.core import Learner
 from learner.library import CaseLibrary

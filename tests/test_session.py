@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from app.motion import MotionPlayer
-from app.server import default_spec_path
+from app.defaults import default_spec_path
 from app.session import Session, Settings, pulled_bird_px
 from learner.core import Learner
 from learner.library import CaseLibrary

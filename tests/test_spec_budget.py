@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from app.motion import MotionPlayer
-from app.server import default_spec_path
+from app.defaults import default_spec_path
 from app.session import Session, Settings
 from learner import budget
 from learner.budget import Sample, encode_within_budget

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from app import cli
-from app.server import Workstation, active_spec, default_spec_path, read_spec
+from app.defaults import default_spec_path
+from app.server import Workstation, active_spec, read_spec
 from app.session import Settings
 from learner.library import CaseLibrary
 from web_tablet.level import load_level
