@@ -113,3 +113,22 @@ def test_a_package_imports_nothing_above_it(package):
     wrong = sorted(f"{m} imports {x}" for m, f in mods.items() for x in imported(m, f)
                    if x.split(".")[0] in FORBIDDEN[package])
     assert not wrong, "; ".join(wrong)
+
+
+def test_the_architecture_doc_names_real_modules():
+    import importlib
+    import re
+
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    named = set(re.findall(r"`((?:%s)(?:\.\w+)+)" % "|".join(PACKAGES), text))
+    mods = module_files(ROOT)
+    missing = []
+    for name in sorted(named):
+        parts = name.split(".")
+        n = max((i for i in range(1, len(parts) + 1) if ".".join(parts[:i]) in mods), default=0)
+        obj = importlib.import_module(".".join(parts[:n])) if n > 1 else None
+        for attr in parts[n:] if obj is not None else ():
+            obj = getattr(obj, attr, None)
+        if obj is None:
+            missing.append(name)
+    assert len(named) > 20 and not missing, f"docs/architecture.md names what is not there: {missing}"
