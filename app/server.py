@@ -24,7 +24,7 @@ from app.motion import MotionPlayer
 from app.pacing import Pacer
 from app.page_files import PageFiles
 from app.panel import Panel
-from recording.writer import record_session
+from recording.session import record_session
 from app.scene import Scene
 from app.session import Session, Settings
 from app.layout import add_game_window

@@ -11,7 +11,7 @@ import textwrap
 from app.inflight import INTERRUPTED, settle
 from children import Deadline
 from recording.reader import read_log
-from recording.writer import record_session
+from recording.session import record_session
 from app.motion import MotionPlayer
 from app.defaults import default_spec_path
 from app.session import Session, Settings

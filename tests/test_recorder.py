@@ -301,7 +301,7 @@ def test_robot_stream_rates(tmp_path):
 
 def test_attach_recorder_records_what_the_session_publishes(tmp_path):
     from app.events import EventBus
-    from recording.writer import attach_recorder
+    from recording.session import attach_recorder
 
     bus = EventBus()
     path = tmp_path / "bus.mcap"

@@ -12,7 +12,7 @@ from app import tablet_space
 from recording.reader import is_finished, read_log
 from app.motion import MotionPlayer
 from recording.replay import replay, verify
-from recording.writer import record_session
+from recording.session import record_session
 from app.scene import SCREEN_NODE
 from app.defaults import default_spec_path
 from app.server import Workstation
