@@ -16,6 +16,6 @@ MIN_TOKEN_CHARS = 8  # a token given on the command line is at least this long
 
 def default_spec_path() -> Path:
     """The bundled slingshot feature spec (the tablet package ships it)."""
-    import web_tablet
+    from web_tablet import DEFAULT_SPEC_PATH
 
-    return Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
+    return DEFAULT_SPEC_PATH

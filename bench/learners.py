@@ -34,7 +34,7 @@ from learner.core import Learner
 from learner.library import CaseLibrary
 from learner.spec import Spec, parse_spec
 
-DEFAULT_SPEC = Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
+DEFAULT_SPEC = web_tablet.DEFAULT_SPEC_PATH
 DEFAULT_STRATEGIES = ("adaptive", "knn", "random", "lwr", "rrelieff", "softnn", "f2", "ask")
 STRATEGIES = DEFAULT_STRATEGIES + ("adaptive-copy", "knn-adapt")  # the ablations only when asked for
 RETRIEVER_OF = {"f2": "adaptive", "ask": "adaptive", "adaptive-copy": "adaptive", "knn-adapt": "knn"}

@@ -13,7 +13,6 @@ import os
 import tempfile
 import time
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
 
@@ -31,7 +30,7 @@ from web_tablet.level import load_level
 from web_tablet.levels import bundled_level_paths
 
 SECTION = "learner"
-DEFAULT_SPEC = Path(web_tablet.__file__).resolve().parent / "default_spec.xml"
+DEFAULT_SPEC = web_tablet.DEFAULT_SPEC_PATH
 LEVELS = ("01-direct", "02-tower", "03-stone", "04-mixed")
 
 
