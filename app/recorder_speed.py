@@ -207,14 +207,14 @@ def workstation_cpu(tmp: Path, record: bool) -> float:
     after turn (the session's busiest state: motion, joint states and /tf at 30 Hz), recording or not."""
     from app.server import Workstation
     from app.session import Settings
-    from app.speed import _client, _teacher_shot, _wait
+    from app.speed import Browser, _teacher_shot, _wait
 
     tmp.mkdir(parents=True, exist_ok=True)
     tag = "on" if record else "off"
     ws = Workstation(port=0, library_path=tmp / f"ab-{tag}.sqlite", logs_dir=tmp / f"ab-{tag}" if record else None,
                      settings=Settings(turn_after_demo=False, ask_for_help=False)).start()
     try:
-        client, _ = _client(ws.port)
+        client = Browser(ws.port)
         _wait(lambda: ws.server.get_clients())
         s = ws.session
         _wait(lambda: s.phase == "teacher" and s.tablet.game.phase == "aiming", 30)
