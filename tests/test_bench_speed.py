@@ -4,12 +4,15 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
 from app.cli import main
 from bench import speed
 from bench.speed import Measurement
+
+README_SPEED_TABLE = ("<!-- speed: teachpad bench speed --markdown docs/results/speed.json -->", "<!-- end speed -->")
 
 # A section that does what the app's sections do to stdout: a real viser server (which prints its banner
 # and "Server stopped" through rich) and a child process that inherits the descriptor.
@@ -116,3 +119,12 @@ def test_markdown_lists_the_figures_with_a_goal():
     rows = [line for line in text.splitlines() if line.startswith("| app") or line.startswith("| physics")]
     assert rows == ["| app | idle CPU | 4.25 % | <= 5 % | one client |",
                     "| physics | skipped | not measured | >= 200x | no levels / here |"]
+
+
+def test_readme_speed_table_is_the_committed_run():
+    """The README's speed figures are those of docs/results/speed.json, as `--markdown` renders them."""
+    root = Path(__file__).resolve().parent.parent
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    start, end = README_SPEED_TABLE
+    table = readme.split(start, 1)[1].split(end, 1)[0]
+    assert table.strip() == speed.markdown(speed.load_results(root / "docs" / "results" / "speed.json", raw=True)).strip()
