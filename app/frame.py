@@ -1,7 +1,9 @@
 """What one frame of the workstation shows, built by the session and drawn twice: on the 3D tablet in
 the scene (app.scene) and on the tablet device page (app.tablet_page). The geometry both draw the same
 way lives here too: colours, the slingshot's parts, the band's anchors, the aim line, the HUD's words,
-and what lies on the screen (nothing is drawn outside it)."""
+and what lies on the screen (nothing is drawn outside it). `session_frame()` builds the frame from the
+session's game, drag, turn and words; it reads the session and must not change the game, the turn or the
+learner (a frame is a view, built as often as the scene and the pages ask)."""
 from __future__ import annotations
 
 import dataclasses
@@ -146,3 +148,51 @@ def clip_segment(p0, p1) -> tuple[tuple[float, float], tuple[float, float]] | No
         if t0 > t1:
             return None
     return (x0 + t0 * dx, y0 + t0 * dy), (x0 + t1 * dx, y0 + t1 * dy)
+
+
+def session_frame(s) -> FrameView:
+    """The frame the session (app.session.Session) shows now: the game with the bird held where the
+    teacher's or Darwin's finger pulls it, Darwin's joints and finger, his words and whose turn it is."""
+    with s.lock:
+        game, screen = s.tablet.game, s.tablet.screen
+        band = aim = None
+        if s.drag is not None and s.drag.grabbed:
+            band = pulled_bird_px(screen, s.drag.now_px)
+        elif s.phase == "moving" and s.body.finger_on_screen():
+            band = pulled_bird_px(screen, s.body.finger_px())
+        drawables = game.drawables()
+        if band is not None:
+            drawables = [held_bird(d, screen, band) for d in drawables]
+            reading = screen.launch_for_drag(screen.bird_px(), band)
+            aim = None if isinstance(reading, str) else Aim(*reading)
+        aiming = game.phase == "aiming"
+        view = GameView(screen=screen, drawables=drawables, band_to_px=band,
+                        trajectory=[] if aiming else game.trajectory, score=game.score,
+                        birds_left=game.birds_left, level_name=s.level_name, phase=game.phase,
+                        previous_path=s.previous_path if aiming else [], aim=aim,
+                        hint=s.hint(), notice=s.notice())
+        darwin_touching = s.phase in ("moving", "retreating")
+        return FrameView(game=view, joints=s.body.joints(),
+                         finger_px=s.body.finger_px() if darwin_touching else None,
+                         finger_on_screen=darwin_touching and s.body.finger_on_screen(),
+                         speech=s.speech(), thought=s.thought(), status=s.turn_status(),
+                         darwins_turn=s.phase in ("thinking", "moving"))
+
+
+def pulled_bird_px(screen, finger_px) -> tuple[float, float]:
+    """Where the pulled bird is drawn: under the finger, at most a full pull from the anchor."""
+    bx, by = screen.bird_px()
+    dx, dy = finger_px[0] - bx, finger_px[1] - by
+    length = math.hypot(dx, dy)
+    if length <= DRAG_RADIUS_PX:
+        return float(finger_px[0]), float(finger_px[1])
+    f = DRAG_RADIUS_PX / length
+    return bx + dx * f, by + dy * f
+
+
+def held_bird(d, screen, at_px):
+    """The ready bird drawn where the finger holds it (other drawables unchanged)."""
+    if d.kind != "bird" or d.state != "ready":
+        return d
+    x, y = screen.px_to_world(at_px)
+    return dataclasses.replace(d, x=x, y=y, circle=(x, y, d.circle[2]))
