@@ -2,7 +2,7 @@
 through a given world point.
 
 The flight is the game's own: released `power` x the drag radius behind the anchor at 10 x power
-units/s (`web_tablet.game.launch_state`), under the single gravity `catalog.G`, integrated by Chipmunk's
+units/s (`web_tablet.launch.launch_state`), under the single gravity `catalog.G`, integrated by Chipmunk's
 fixed step (position first, then velocity), which gives exactly
     p(t) = p0 + v0 t - (0, G/2) t (t - dt)      at every step time t = n dt,
 so a trajectory computed here lies on the simulated one until the first contact.

@@ -42,557 +42,30 @@ Where the three Science Birds code lines differ, this game chooses (tables in `w
   Blue, yellow and white powers work only before the bird's first collision, black's at any time.
 - Randomness: none in the physics. `seed` drives only the cosmetic idle hops of the waiting birds.
 
-Same level, same calls: same outcome, on the same machine, snapshots or not. A pickled pymunk world is
-not the world it was pickled from: sleeping bodies lose their contact memory and sleep each on its own,
-shapes get new hash ids (which order the spatial index and so the solver), constraints lose their
-warm-start impulses, polygons come back with the convex hull's vertex order. So the game continues from
-a world rebuilt from its own pickle at fixed points, whether or not anyone takes a snapshot: once the
-level has settled and after each shot resolves (before the world is next advanced or snapshotted). A
-snapshot is the last such checkpoint plus the actions and steps since; `restore()` rebuilds the
-checkpoint and replays them, and `snapshot()` leaves the live world's future as it was.
+The game is composed of: web_tablet.world (the space, the objects and materials, stepping),
+web_tablet.damage (damage and scoring), web_tablet.launch (launches and the birds' powers) and
+web_tablet.checkpoint (checkpoints, snapshots, determinism). This module owns `Game`, the one face of
+all of them (state, actions, snapshots, drawing); it must not hold physics, damage or launch rules.
 """
 from __future__ import annotations
 
 import math
-import numbers
-import pickle
-import random
-from dataclasses import dataclass, field
 
 import pymunk
 
-from web_tablet import catalog
-from web_tablet.level import Level, LevelObject
+from web_tablet import catalog, checkpoint
+from web_tablet.damage import ShotOutcome
+from web_tablet.launch import LaunchError, check_launch, launch_state  # noqa: F401  (the game's names)
+from web_tablet.level import Level
+from web_tablet.world import CHECK_EVERY, SETTLE_MIN_SECONDS, SETTLE_SECONDS, Drawable, Thing, World
 
-ITERATIONS = 20
-COLLISION_SLOP = 0.005
-SLEEP_TIME = 0.5
-IDLE_SPEED = 0.03
-SETTLE_SECONDS = 15.0        # every shared real level sleeps within 11.2 s
-SETTLE_MIN_SECONDS = 1.0     # overlaps are pushed apart by position correction, invisible in velocities
-SETTLE_SPEED = 0.05          # units/s
-SETTLE_SPIN = 0.1            # rad/s
-BIRD_REST_STEPS = 25         # a bird slower than BIRD_REST_SPEED for this many steps is at rest
-BIRD_REST_SPEED = 0.1
-SHOT_TIME_CAP = 20.0         # SB-PhyQ kills a bird 20 s after launch
-CHECK_EVERY = 5              # steps between settle / out-of-world checks
-ROLLING_RESISTANCE = 0.15    # round bodies: a braking torque up to this x m g r (holds on slopes < 8.6 deg)
-MIN_IMPACT_SPEED = 0.2       # hits slower than this cannot damage anything
-TRAJECTORY_MAX_POINTS = 2000
-EDGE = 7                     # collision type of the sensors beyond the world's left and right edges
 PHASES = ("aiming", "flying", "won", "lost")
 QUEUE_SPACING = 0.5          # units between waiting birds
-BIRD_FILTER = pymunk.ShapeFilter(group=1)
-STILL = pymunk.Vec2d(0.0, 0.0)   # the velocity of a static body
-
-
-class LaunchError(ValueError):
-    """A launch the game cannot take (bad angle or power, or not the moment for it)."""
-
-
-@dataclass
-class ShotOutcome:
-    score_gained: int
-    pigs_killed: int
-    blocks_destroyed: int
-    won: bool
-    lost: bool
-    sim_seconds: float
-    attempt: int = 0
-    bird: str = ""
-    score: int = 0
-    birds_left: int = 0
-
-
-@dataclass
-class Thing:
-    """One simulated object. Ids are stable for the life of the level (`pig0`, `block3`, `bird1`)."""
-    id: str
-    kind: str            # block, pig, tnt, bird, egg
-    type: str
-    material: str
-    hp: float
-    max_hp: float
-    defence: float
-    round: bool
-    body: pymunk.Body | None = None
-    shape: pymunk.Shape | None = None
-    alive: bool = True
-    hit: bool = False        # birds and eggs: has collided at least once
-    power_used: bool = False
-    rest_steps: int = 0
-    brake: pymunk.SimpleMotor | None = None   # round bodies: rolling resistance
-
-    @property
-    def health(self) -> float:
-        return max(0.0, min(1.0, self.hp / self.max_hp)) if self.max_hp > 0 else 1.0
-
-
-@dataclass
-class Drawable:
-    """Something to draw, in world units. `polygon` (world vertices) or `circle` (cx, cy, r)."""
-    kind: str            # block, pig, tnt, platform, bird, egg, slingshot
-    id: str
-    type: str
-    material: str
-    x: float
-    y: float
-    angle: float         # degrees
-    health: float
-    polygon: list[tuple[float, float]] | None = None
-    circle: tuple[float, float, float] | None = None
-    state: str = ""      # birds: waiting, ready, flying
-    hop: float = 0.0     # a waiting bird's idle hop, included in y (a view may draw it still)
-
-
-@dataclass
-class _Shot:
-    start_time: float
-    start_score: int
-    start_pigs: int
-    start_blocks: int
-    bird: str
-    birds: list[str] = field(default_factory=list)   # ids of this shot's flying birds and eggs
-    tap_at: float | None = None
-
-
-class _Space(pymunk.Space):
-    """A pymunk space that pickles its contact cache in shape order. pymunk lists the cached arbiters in
-    hash-set order, which follows memory addresses; sorted, a checkpoint does not depend on them."""
-
-    def __getstate__(self):
-        d = super().__getstate__()
-        order = {id(s): i for i, s in enumerate(self.shapes)}
-        d["special"] = [(k, sorted(v, key=lambda a: (order[id(a["a"])], order[id(a["b"])])) if k == "arbiters" else v)
-                        for k, v in d["special"]]
-        return d
-
-
-class _World:
-    """All mutable game state; pickled whole for snapshots (the collision handler is a bound method)."""
-
-    def __init__(self, level: Level, seed: int):
-        self.half_width = level.half_width
-        self.anchor = level.slingshot.anchor
-        self.sling = (level.slingshot.x, level.slingshot.y)
-        self.space = self._make_space(level)
-        self.things: dict[str, Thing] = {}
-        self.platforms: list[Drawable] = []
-        self.queue: list[str] = list(level.birds)     # birds not yet fired, in firing order
-        self.fired = 0
-        self.time = 0.0
-        self.score = 0
-        self.phase = "aiming"
-        self.attempt = 0
-        self.pigs_killed = 0
-        self.blocks_destroyed = 0
-        self.immortal = False
-        self.shot: _Shot | None = None
-        self.trajectory: list[tuple[float, float]] = []
-        self.pending_blasts: list[tuple[tuple[float, float], catalog.Blast]] = []
-        self.dead: list[Thing] = []          # killed during a step, removed after it
-        self.acc = 0.0
-        self.steps = 0
-        self.hop_phase = [random.Random(seed * 1000 + i).random() for i in range(len(level.birds))]
-        for i, o in enumerate(level.platforms):
-            self._add_platform(i, o)
-        counters = {"block": 0, "pig": 0, "tnt": 0}
-        for o in [*level.blocks, *level.pigs, *level.tnts]:
-            self._add_object(f"{o.kind}{counters[o.kind]}", o)
-            counters[o.kind] += 1
-        self.near_edge: dict[str, Thing] = {}      # things touching an edge sensor (candidates to leave)
-        self.space.on_collision(None, None, begin=self._on_begin)
-        self.space.on_collision(EDGE, None, begin=self._on_edge, separate=self._off_edge)
-
-    # --- building ------------------------------------------------------------------------------
-
-    def _make_space(self, level: Level) -> pymunk.Space:
-        space = _Space()
-        space.gravity = (0.0, -catalog.G)
-        space.iterations = ITERATIONS
-        space.collision_slop = COLLISION_SLOP
-        space.sleep_time_threshold = SLEEP_TIME
-        space.idle_speed_threshold = IDLE_SPEED
-        reach = level.half_width + 50.0
-        ground = pymunk.Poly(space.static_body, [(-reach, catalog.GROUND_Y - 4.4), (reach, catalog.GROUND_Y - 4.4),
-                                                  (reach, catalog.GROUND_Y), (-reach, catalog.GROUND_Y)])
-        ground.friction = math.sqrt(catalog.GROUND_FRICTION)
-        ground.elasticity = 1.0
-        space.add(ground)
-        for side in (-1.0, 1.0):   # the out-of-world test runs only on what touches these
-            x0, x1 = side * level.half_width, side * (level.half_width + 1000.0)
-            edge = pymunk.Poly(space.static_body, [(x0, catalog.GROUND_Y - 100.0), (x1, catalog.GROUND_Y - 100.0),
-                                                    (x1, 1000.0), (x0, 1000.0)])
-            edge.sensor = True
-            edge.collision_type = EDGE
-            space.add(edge)
-        return space
-
-    def _add_platform(self, i: int, o: LevelObject) -> None:
-        w, h = catalog.object_extent("platform", o.type, o.scale_x, o.scale_y)
-        verts = _box_world(o.x, o.y, math.radians(o.rotation), w, h)
-        shape = pymunk.Poly(self.space.static_body, verts)
-        shape.friction = math.sqrt(catalog.GROUND_FRICTION)
-        shape.elasticity = 1.0
-        self.space.add(shape)
-        self.platforms.append(Drawable("platform", f"platform{i}", "Platform", "", o.x, o.y, o.rotation, 1.0,
-                                       polygon=verts))
-
-    def _add_object(self, tid: str, o: LevelObject) -> None:
-        body = pymunk.Body()
-        body.position = (o.x, o.y)
-        body.angle = math.radians(o.rotation)
-        if o.kind == "block":
-            bt = catalog.BLOCK_TYPES[o.type]
-            mat = catalog.MATERIALS[o.material]
-            if bt.shape == "circle":
-                shape = pymunk.Circle(body, bt.w / 2)
-            elif bt.shape == "triangle":
-                shape = pymunk.Poly(body, catalog.triangle_vertices(bt.w, bt.h))
-            else:
-                # through the convex hull, as pymunk rebuilds a pickled Poly: same vertex order after a restore
-                shape = pymunk.Poly(body, _box_world(0.0, 0.0, 0.0, bt.w, bt.h))
-            shape.density = mat.density
-            shape.friction = math.sqrt(mat.friction)
-            shape.elasticity = mat.bounciness
-            hp, defence, is_round = bt.hp_for(o.material), mat.defence, bt.shape == "circle"
-        elif o.kind == "pig":
-            pt = catalog.PIG_TYPES[o.type]
-            shape = pymunk.Circle(body, pt.radius)
-            shape.density = pt.density
-            shape.friction = math.sqrt(pt.friction)
-            shape.elasticity = pt.bounciness
-            hp, defence, is_round = pt.hp, pt.defence, True
-        else:
-            shape = pymunk.Poly(body, _box_world(0.0, 0.0, 0.0, catalog.TNT_SIZE, catalog.TNT_SIZE))
-            shape.density = catalog.TNT_MASS / catalog.TNT_SIZE ** 2
-            shape.friction = math.sqrt(catalog.MATERIALS["wood"].friction)
-            shape.elasticity = 0.0
-            hp, defence, is_round = catalog.TNT_HP, catalog.TNT_DEFENCE, False
-        thing = Thing(tid, o.kind, o.type, o.material, hp, hp, defence, is_round, body, shape)
-        self._register(thing)
-
-    def _add_bird(self, tid: str, type_: str, pos, vel, kind: str = "bird") -> Thing:
-        if kind == "egg":
-            radius, density, bounce = catalog.EGG_RADIUS, 4.0, 0.0
-        else:
-            bt = catalog.BIRD_TYPES[type_]
-            radius, density, bounce = bt.radius, bt.density, bt.bounciness
-        body = pymunk.Body()
-        body.position = pos
-        body.velocity = vel
-        shape = pymunk.Circle(body, radius)
-        shape.density = density
-        shape.friction = math.sqrt(catalog.BIRD_FRICTION)
-        shape.elasticity = bounce
-        shape.filter = BIRD_FILTER      # a split bird's parts and an egg do not collide with each other
-        thing = Thing(tid, kind, type_, "", 1.0, 1.0, 0.0, True, body, shape)
-        self._register(thing)
-        return thing
-
-    def _register(self, thing: Thing) -> None:
-        thing.shape.thing = thing
-        self.space.add(thing.body, thing.shape)
-        self.things[thing.id] = thing
-        if thing.round:
-            brake = pymunk.SimpleMotor(thing.body, self.space.static_body, 0.0)
-            brake.max_force = ROLLING_RESISTANCE * thing.body.mass * catalog.G * thing.shape.radius
-            thing.brake = brake
-            self.space.add(brake)
-
-    # --- contacts and damage -------------------------------------------------------------------
-
-    def _on_edge(self, arbiter, space, data) -> None:
-        for shape in arbiter.shapes:
-            t = getattr(shape, "thing", None)
-            if t is not None:
-                self.near_edge[t.id] = t
-
-    def _off_edge(self, arbiter, space, data) -> None:
-        for shape in arbiter.shapes:
-            t = getattr(shape, "thing", None)
-            if t is not None:
-                self.near_edge.pop(t.id, None)
-
-    def _on_begin(self, arbiter, space, data) -> None:
-        sa, sb = arbiter.shapes
-        ta, tb = getattr(sa, "thing", None), getattr(sb, "thing", None)
-        # A shape without a thing is the ground, a platform or an edge sensor: static, at rest, and the
-        # only kind that can be a sensor. Every pymunk property read is a call into C, so they are read
-        # only where they can differ (this runs for every contact that begins).
-        if (ta is None and sa.sensor) or (tb is None and sb.sensor):
-            return
-        va = STILL if ta is None else ta.body.velocity
-        vb = STILL if tb is None else tb.body.velocity
-        rel = va - vb
-        speed = rel.length
-        for t in (ta, tb):
-            if t is not None and t.kind in ("bird", "egg") and not t.hit:
-                t.hit = True
-                if t.kind == "egg" or (t.type == "BirdBlack" and not t.power_used):
-                    t.power_used = True
-                    self._kill(t, scores=False)
-                    self.pending_blasts.append((tuple(t.body.position),
-                                                catalog.EGG_BLAST if t.kind == "egg" else catalog.BLACK_BLAST))
-        if self.immortal or speed < MIN_IMPACT_SPEED:
-            return
-        u = rel / speed
-        a_push, b_push = va.dot(u), -vb.dot(u)
-        attacker = ta if a_push >= b_push else tb
-        if attacker is None:   # the static side pushes: no hit
-            return
-        momentum = speed * attacker.body.mass
-        for victim in (ta, tb):
-            if victim is None or victim is attacker or victim.kind in ("bird", "egg") or not victim.alive:
-                continue
-            if attacker is not None and attacker.kind == "bird":
-                mult = catalog.BIRD_TYPES[attacker.type].multiplier(victim.material) if victim.kind == "block" else 1.0
-                damage = momentum * catalog.DAMAGE_SCALE * mult - victim.defence
-                self._damage(victim, damage, by_bird=True)
-            else:
-                damage = momentum * catalog.DAMAGE_SCALE * catalog.OBJECT_HIT_FACTOR - victim.defence
-                self._damage(victim, damage, by_bird=False)
-        if attacker is not None and attacker.kind not in ("bird", "egg") and attacker.alive:
-            # the attacker feels the same hit (a falling block breaks on the ground)
-            damage = momentum * catalog.DAMAGE_SCALE * catalog.OBJECT_HIT_FACTOR - attacker.defence
-            self._damage(attacker, damage, by_bird=False)
-
-    def _damage(self, t: Thing, damage: float, by_bird: bool) -> None:
-        if damage <= 0 or not t.alive:
-            return
-        t.hp -= damage
-        if t.hp <= 0:
-            self._kill(t)
-        elif by_bird and self.phase == "flying":
-            points = 10 * round(damage)
-            if points > catalog.MIN_DAMAGE_POINTS:
-                self.score += points
-
-    def _kill(self, t: Thing, scores: bool = True) -> None:
-        """Mark dead now; the body leaves the space after the step (Chipmunk forbids removal inside it)."""
-        if not t.alive:
-            return
-        t.alive = False
-        t.hp = 0.0
-        self.dead.append(t)
-        if t.kind == "tnt":
-            self.pending_blasts.append((tuple(t.body.position), catalog.TNT_BLAST))
-        if not scores or self.phase in ("won", "lost"):
-            return
-        if t.kind == "pig":
-            self.score += catalog.PIG_POINTS
-            self.pigs_killed += 1
-        elif t.kind == "block":
-            self.score += catalog.BLOCK_POINTS
-            self.blocks_destroyed += 1
-
-    def _blast(self, centre, blast: catalog.Blast) -> None:
-        cx, cy = centre
-        for t in list(self.things.values()):
-            if not t.alive or t.kind in ("bird", "egg"):
-                continue
-            dx, dy = t.body.position.x - cx, t.body.position.y - cy
-            d = math.hypot(dx, dy)
-            falloff = max(1.0 - d / blast.radius, 0.0)
-            if falloff <= 0:
-                continue
-            if d > 1e-9:
-                t.body.apply_impulse_at_world_point((blast.power * falloff * dx / d, blast.power * falloff * dy / d),
-                                                    t.body.position)
-            if not self.immortal:
-                self._damage(t, blast.damage * falloff, by_bird=False)
-
-    # --- stepping ------------------------------------------------------------------------------
-
-    def step_once(self) -> ShotOutcome | None:
-        self.space.step(catalog.DT)
-        self.steps += 1
-        self.time = round(self.time + catalog.DT, 10)
-        self._flush()
-        if self.shot is None:
-            return None
-        self._follow_birds()
-        if self.steps % CHECK_EVERY == 0:
-            self._remove_out_of_world()
-            return self._maybe_resolve()
-        return None
-
-    def _flush(self) -> None:
-        """Apply what the contact callbacks queued: blasts (which may queue more) and removals."""
-        while self.pending_blasts:
-            centre, blast = self.pending_blasts.pop(0)
-            self._blast(centre, blast)
-        if not self.dead:
-            return
-        for t in self.dead:
-            self.space.remove(t.body, t.shape, *([t.brake] if t.brake is not None else []))
-            del self.things[t.id]
-        self.dead = []
-
-    def _follow_birds(self) -> None:
-        shot = self.shot
-        if shot.tap_at is not None and self.time - shot.start_time >= shot.tap_at - 1e-9:
-            shot.tap_at = None
-            self.tap()
-        lead = self.things.get(shot.birds[0]) if shot.birds else None
-        if lead is not None and lead.alive and len(self.trajectory) < TRAJECTORY_MAX_POINTS:
-            p = lead.body.position
-            self.trajectory.append((p.x, p.y))
-        for tid in shot.birds:
-            t = self.things.get(tid)
-            if t is None or not t.alive:
-                continue
-            if t.body.velocity.length < BIRD_REST_SPEED or t.body.is_sleeping:
-                t.rest_steps += 1
-                if t.rest_steps >= BIRD_REST_STEPS:
-                    self._kill(t, scores=False)
-            else:
-                t.rest_steps = 0
-
-    def _remove_out_of_world(self) -> None:
-        """Destroy what has its centre beyond the world's edge (of the things touching an edge sensor)."""
-        for t in list(self.near_edge.values()):
-            if t.alive and abs(t.body.position.x) > self.half_width:
-                self._kill(t, scores=t.kind not in ("bird", "egg"))
-        self._flush()
-
-    def asleep(self) -> bool:
-        return all(t.body.is_sleeping for t in self.things.values())
-
-    def settled(self) -> bool:
-        for t in self.things.values():
-            if t.alive and not t.body.is_sleeping:
-                b = t.body
-                if b.velocity.length > SETTLE_SPEED or abs(b.angular_velocity) > SETTLE_SPIN:
-                    return False
-        return True
-
-    def _maybe_resolve(self) -> ShotOutcome | None:
-        shot = self.shot
-        flying = [tid for tid in shot.birds if tid in self.things]
-        elapsed = self.time - shot.start_time
-        if elapsed < SHOT_TIME_CAP - 1e-9 and (flying or self.pending_blasts or not self.settled()):
-            return None
-        for tid in flying:
-            self._kill(self.things[tid], scores=False)
-        self._flush()
-        return self._resolve()
-
-    def _resolve(self) -> ShotOutcome:
-        shot = self.shot
-        self.shot = None
-        pigs_left = sum(1 for t in self.things.values() if t.kind == "pig")
-        won = pigs_left == 0
-        lost = not won and not self.queue
-        if won:
-            self.score += catalog.UNUSED_BIRD_POINTS * len(self.queue)
-        self.phase = "won" if won else "lost" if lost else "aiming"
-        return ShotOutcome(score_gained=self.score - shot.start_score,
-                           pigs_killed=self.pigs_killed - shot.start_pigs,
-                           blocks_destroyed=self.blocks_destroyed - shot.start_blocks,
-                           won=won, lost=lost, sim_seconds=round(self.time - shot.start_time, 10),
-                           attempt=self.attempt, bird=shot.bird, score=self.score, birds_left=len(self.queue))
-
-    # --- actions -------------------------------------------------------------------------------
-
-    def fire(self, angle_deg: float, power: float, tap_at: float | None = None) -> None:
-        check_launch(angle_deg, power)
-        if self.phase != "aiming":
-            raise LaunchError(f"cannot launch while the game is {self.phase}")
-        bird_type = self.queue.pop(0)
-        tid = f"bird{self.fired}"
-        self.fired += 1
-        self.attempt += 1
-        pos, vel = launch_state(self.anchor, angle_deg, power)
-        self._add_bird(tid, bird_type, pos, vel)
-        self.phase = "flying"
-        self.trajectory = [pos]
-        self.shot = _Shot(self.time, self.score, self.pigs_killed, self.blocks_destroyed, bird_type, [tid], tap_at)
-
-    def tap(self) -> bool:
-        """Use the flying bird's power; False if there is none to use now."""
-        if self.shot is None or not self.shot.birds:
-            return False
-        t = self.things.get(self.shot.birds[0])
-        if t is None or not t.alive or t.power_used or t.kind != "bird":
-            return False
-        if t.type != "BirdBlack" and t.hit:
-            return False
-        if t.type == "BirdRed":
-            return False
-        t.power_used = True
-        v = t.body.velocity
-        if t.type == "BirdBlue":
-            base = math.atan2(v.y, v.x)
-            for k, deg in enumerate(d for d in catalog.BLUE_SPLIT_DEGREES if d != 0.0):
-                a = base + math.radians(deg)
-                clone = self._add_bird(f"{t.id}{'bc'[k]}", t.type, tuple(t.body.position),
-                                       (v.length * math.cos(a), v.length * math.sin(a)))
-                clone.power_used = True
-                self.shot.birds.append(clone.id)
-        elif t.type == "BirdYellow":
-            if v.length > 1e-9:
-                t.body.apply_impulse_at_local_point(v / v.length * catalog.YELLOW_IMPULSE)
-        elif t.type == "BirdBlack":
-            self._kill(t, scores=False)
-            self.pending_blasts.append((tuple(t.body.position), catalog.BLACK_BLAST))
-            self._flush()
-        elif t.type == "BirdWhite":
-            p = t.body.position
-            egg = self._add_bird(f"{t.id}egg", t.type, (p.x, p.y - 0.4), (v.x, v.y), kind="egg")
-            egg.body.apply_impulse_at_local_point((0.0, -catalog.WHITE_EGG_IMPULSE * egg.body.mass))
-            t.body.apply_impulse_at_local_point((0.0, catalog.WHITE_SELF_IMPULSE * t.body.mass))
-            self.shot.birds.append(egg.id)
-        return True
-
-
-def check_launch(angle_deg: float, power: float) -> None:
-    """Refuse angles outside (-90, 90] and powers outside [0, 1], naming the value."""
-    if not isinstance(angle_deg, numbers.Real) or not math.isfinite(angle_deg) or not -90.0 < angle_deg <= 90.0:
-        raise LaunchError(f"angle {angle_deg!r} is outside (-90, 90] degrees")
-    if not isinstance(power, numbers.Real) or not math.isfinite(power) or not 0.0 <= power <= 1.0:
-        raise LaunchError(f"power {power!r} is outside [0, 1]")
-
-
-def launch_state(anchor, angle_deg: float, power: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Release point and velocity of a launch: pulled back `power` x the drag radius from the anchor,
-    flying at 10 units/s x power along the angle."""
-    a = math.radians(angle_deg)
-    c, s = math.cos(a), math.sin(a)
-    pull = power * catalog.DRAG_RADIUS
-    speed = catalog.MAX_LAUNCH_SPEED * power
-    return (anchor[0] - pull * c, anchor[1] - pull * s), (speed * c, speed * s)
 
 
 def queue_position(sling, slot: int, radius: float) -> tuple[float, float]:
     """Where the `slot`-th waiting bird sits on the ground behind the slingshot (slot 1 is next)."""
     return sling[0] - 0.1 - QUEUE_SPACING * slot, catalog.GROUND_Y + radius
-
-
-def _box_world(x, y, angle, w, h) -> list[tuple[float, float]]:
-    c, s = math.cos(angle), math.sin(angle)
-    return [(x + px * c - py * s, y + px * s + py * c)
-            for px, py in ((-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2))]
-
-
-def _pickle_world(w: _World) -> bytes:
-    sleeping = [tid for tid, t in w.things.items() if t.body.is_sleeping]
-    return pickle.dumps((w, sleeping), protocol=pickle.HIGHEST_PROTOCOL)
-
-
-def _unpickle_world(data: bytes) -> _World:
-    w, sleeping = pickle.loads(data)
-    for tid in sleeping:    # pymunk pickles is_sleeping but does not act on it
-        w.things[tid].body.sleep()
-    return w
-
-
-def _advance(w: _World, steps: int) -> None:
-    """Step a replayed world up to step count `steps`; a checkpoint is taken at every resolution, so a
-    replay that resolves a shot is not of this game's history."""
-    while w.steps < steps:
-        if w.step_once() is not None:
-            raise ValueError(f"snapshot does not replay: a shot resolved at step {w.steps} of {steps}")
 
 
 class Game:
@@ -601,7 +74,7 @@ class Game:
     def __init__(self, level: Level, seed: int = 0):
         self.level = level
         self.seed = seed
-        self._w = _World(level, seed)
+        self._w = World(level, seed)
         self._settle()
         self._checkpoint: bytes | None = None    # pickled world every restore starts from; None: due
         self._log: list[tuple[int, str, tuple]] = []     # actions since the checkpoint: (step, name, args)
@@ -614,7 +87,7 @@ class Game:
             w.step_once()
             if i >= min_steps and i % CHECK_EVERY == 0 and w.asleep():
                 break
-        w._remove_out_of_world()
+        w.remove_out_of_world()
         w.immortal = False
         w.time = 0.0
         w.steps = 0
@@ -672,14 +145,13 @@ class Game:
 
     # --- snapshots -----------------------------------------------------------------------------
 
-    def _live(self) -> _World:
+    def _live(self) -> World:
         """The world to advance or snapshot. When a checkpoint is due (the level has settled or a shot
         has resolved) the world is first rebuilt from its own pickle, snapshot or not, so that every game
         continues from a rebuilt world. Due, not taken at once: a shot imagined and then undone by
         `restore()` never pays for it."""
         if self._checkpoint is None:
-            self._checkpoint = _pickle_world(self._w)
-            self._w = _unpickle_world(self._checkpoint)
+            self._checkpoint, self._w = checkpoint.rebuilt(self._w)
             self._log = []
         return self._w
 
@@ -687,21 +159,11 @@ class Game:
         """The exact game state: the last checkpoint, the actions since and the steps taken. The live world
         goes on as it would have, so taking a snapshot changes nothing."""
         w = self._live()
-        return pickle.dumps((self.level.path, self._checkpoint, tuple(self._log), w.steps, w.acc),
-                            protocol=pickle.HIGHEST_PROTOCOL)
+        return checkpoint.snapshot(self.level.path, self._checkpoint, self._log, w)
 
     def restore(self, snap: bytes) -> None:
         """Return to a snapshot: rebuild its checkpoint and replay the actions and steps since."""
-        path, checkpoint, log, steps, acc = pickle.loads(snap)
-        if path != self.level.path:
-            raise ValueError(f"snapshot is of level {path!r}, this game plays {self.level.path!r}")
-        w = _unpickle_world(checkpoint)
-        for at, name, args in log:
-            _advance(w, at)
-            getattr(w, name)(*args)
-        _advance(w, steps)
-        w.acc = acc
-        self._w, self._checkpoint, self._log = w, checkpoint, list(log)
+        self._w, self._checkpoint, self._log = checkpoint.restore(snap, self.level.path)
 
     # --- actions -------------------------------------------------------------------------------
 

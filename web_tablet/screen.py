@@ -7,7 +7,7 @@ ground is pinned near the bottom edge, and there is room left of and below the b
 
 The pull is measured in screen pixels: a drag that ends `DRAG_RADIUS_PX` or more from the bird gives
 full power, whatever the zoom, so a teacher's finger and the robot's have the same precision on every
-level. Angle and power then mean exactly what they mean to the game (`web_tablet.game.launch_state`).
+level. Angle and power then mean exactly what they mean to the game (`web_tablet.launch.launch_state`).
 """
 from __future__ import annotations
 
