@@ -75,23 +75,6 @@ class Drawable:
     hop: float = 0.0     # a waiting bird's idle hop, included in y (a view may draw it still)
 
 
-@dataclass
-class Drawable:
-    """Something to draw, in world units. `polygon` (world vertices) or `circle` (cx, cy, r)."""
-    kind: str            # block, pig, tnt, platform, bird, egg, slingshot
-    id: str
-    type: str
-    material: str
-    x: float
-    y: float
-    angle: float         # degrees
-    health: float
-    polygon: list[tuple[float, float]] | None = None
-    circle: tuple[float, float, float] | None = None
-    state: str = ""      # birds: waiting, ready, flying
-    hop: float = 0.0     # a waiting bird's idle hop, included in y (a view may draw it still)
-
-
 class Space(pymunk.Space):
     """A pymunk space that pickles its contact cache in shape order. pymunk lists the cached arbiters in
     hash-set order, which follows memory addresses; sorted, a checkpoint does not depend on them."""
