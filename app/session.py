@@ -38,16 +38,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from app import acquisition, darwin_turn, learner_actions, speech as voice, turns
-from app.acquisition import Drag, Pending, can_grab  # noqa: F401  (the session's names, as before)
-from app.darwin_turn import JOINT_STATES_REST_S  # noqa: F401
 from app.events import EventBus
-from app.frame import FrameView, held_bird, pulled_bird_px, session_frame  # noqa: F401
+from app.frame import FrameView, pulled_bird_px, session_frame  # noqa: F401  (pulled_bird_px: as before)
 from app.inflight import settle
-from app.learner_actions import CHECK_SAMPLE  # noqa: F401
 from app.motion import MotionPlayer
-from app.speech import (FIRST_HINT, NOTICE_SECONDS, REFUSALS, SPEECH_MIN_S, Said,  # noqa: F401
-                        reading_seconds)
-from app.turns import LEVEL_OVER_PAUSE_S, MODE_LABELS, MODES, PHASES  # noqa: F401
+from app.turns import MODE_LABELS, MODES, PHASES  # noqa: F401  (the panel imports them from here)
 from app.worker import LearnerThread
 from web_tablet.level import LevelError, load_level
 from web_tablet.packets import ShotResultPacket, StatePacket, TouchPacket, parse_packet
