@@ -285,8 +285,8 @@ def test_a_slow_browser_is_sent_fewer_newer_frames_and_catches_up_within_a_secon
     try:
         slow.wait_for(lambda: slow.node(SCREEN_NODE), what="the scene")
         (client_id,) = ws.server.get_clients()
-        wait_until(slow, lambda: ws.pacer.lags().get(client_id), "the first round trip (the scene's first sending)")
-        before, pings = slow.received, len(ws.pacer.lags()[client_id])
+        # a scene at rest sends nothing, so no round trip is timed before the flight
+        before, pings = slow.received, len(ws.pacer.lags().get(client_id, ()))
         bird = s.tablet.screen.bird_px()
         assert s.teacher_drag_start(bird) and s.teacher_drag_end((bird[0] - 100.0, bird[1] + 30.0))
         wait_until(slow, lambda: s.tablet.game.phase == "flying", "the bird flying")
