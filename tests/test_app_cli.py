@@ -12,6 +12,7 @@ import threading
 import pytest
 import websockets.exceptions
 
+from children import ctrl_c_as_in_a_terminal
 from viser_client import ViserTestClient
 
 
@@ -19,7 +20,8 @@ def _start(tmp_path, *extra):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", "0", "--no-record",
                              "--library", str(tmp_path / "lib.sqlite"), *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+                            preexec_fn=ctrl_c_as_in_a_terminal)
 
 
 def _url(proc, timeout=60.0, until=None) -> str:

@@ -12,7 +12,7 @@ import pytest
 
 from recording.reader import in_use, is_finished, read_log
 from recording.recover import recover, recover_unfinished
-from children import Deadline
+from children import Deadline, ctrl_c_as_in_a_terminal
 
 # What every child starts with: a Recorder that reports each flush (after it reached the file) on stdout.
 REPORTING = textwrap.dedent("""
@@ -66,7 +66,8 @@ CHILD = REPORTING + textwrap.dedent("""
 def _run_until_ready(path, cases: int, flush_s: float, handlers: bool):
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path), str(cases), str(flush_s),
                              "handlers" if handlers else "plain"],
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            preexec_fn=ctrl_c_as_in_a_terminal)
     proc.deadline = Deadline(proc)
     lines = []
     for line in proc.stdout:
@@ -252,7 +253,8 @@ def test_sigterm_to_teachpad_serve_leaves_a_finished_recording(tmp_path):
         port = sock.getsockname()[1]
     logs = tmp_path / "logs"
     proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port), "--logs", str(logs),
-                             "--library", str(tmp_path / "library.sqlite")], stdout=subprocess.PIPE, text=True)
+                             "--library", str(tmp_path / "library.sqlite")], stdout=subprocess.PIPE, text=True,
+                            preexec_fn=ctrl_c_as_in_a_terminal)
     deadline = Deadline(proc)
     path = None
     for line in proc.stdout:
