@@ -20,6 +20,7 @@ from bench.speed import Measurement
 
 SECTION = "app"
 RUN_SECONDS = 4.0
+SETTLE_SECONDS = 2.0          # before the idle figure: a new browser's first sending of the whole scene
 APPLY_CASES = 400            # library size for the commit-during-Apply figure
 COMMIT_EVERY_S = 0.01
 CAMERA_FOV = 1.0               # the browser-like client's camera: vertical field of view (rad)
@@ -170,6 +171,8 @@ def section() -> list[Measurement]:
         try:
             client = Browser(ws.port)
             _wait(lambda: ws.server.get_clients())
+            joined = time.perf_counter()     # idle starts once the new browser has the scene
+            _wait(lambda: time.perf_counter() - joined >= SETTLE_SECONDS, SETTLE_SECONDS + 1)
             n0, c0, t0 = ws.frames, time.process_time(), time.perf_counter()
             _wait(lambda: time.perf_counter() - t0 >= RUN_SECONDS, RUN_SECONDS + 1)
             frames = ws.frames - n0
@@ -178,7 +181,7 @@ def section() -> list[Measurement]:
             out.append(Measurement(SECTION, "server CPU per frame, 30 Hz, one client (idle level)",
                                    1e3 * cpu / max(frames, 1), "ms", note=f"{frames} frames"))
             out.append(Measurement(SECTION, "server CPU share of one core at 30 Hz", 100 * cpu / wall, "%",
-                                   target="<= 5 %"))
+                                   target="<= 5 %", note=f"idle level, {SETTLE_SECONDS:.0f} s after the browser joined"))
             commits, turns = [], {True: [], False: []}
             c1, t1 = time.process_time(), time.perf_counter()
             for round_ in range(4):
