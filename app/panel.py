@@ -1,10 +1,11 @@
-"""The control panel: session (mode, level, Darwin's turn, settings), learner (strategy, k, reuse, the
-case library as a table, plots of the learned weights (the paper's Fig. 7), of the last retrieval
-(Fig. 8) and of the library's growth and Darwin's scores), the feature spec editor (Check / Apply,
-errors with line:col, load / save) and the library (new, open, export CSV, clear with confirmation).
-
-Plots are drawn with matplotlib on the session's slow lane only when their data changed, so the 30 Hz
-loop never waits for them. `Panel.refresh()` runs from the loop when `session.revision` moved on.
+"""The control panel and its tabs: Play (mode, level, Darwin's turn, settings, the conversation and the
+UDP link) and Learner (strategy, k, reuse, the case library as a table, plots of the learned weights
+(the paper's Fig. 7), of the last retrieval (Fig. 8) and of the library's growth and Darwin's scores)
+are built here; the Spec tab (app.panel_spec) and the Library tab (app.panel_library) are composed
+from their modules, which set their widgets on the `Panel`. This module owns the `Panel`, input
+checking of its widgets, `refresh()` (run from the loop when `session.revision` moved on) and the plots,
+drawn with matplotlib on the session's slow lane only when their data changed, so the 30 Hz loop never
+waits for them; it must not edit the spec or library files itself (the tab modules do).
 """
 from __future__ import annotations
 
@@ -13,7 +14,6 @@ import io
 import math
 import re
 import threading
-from pathlib import Path
 
 import numpy as np
 import viser
@@ -22,58 +22,17 @@ from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
 from app import input_guard as check
+from app import panel_library, panel_spec
 from app.input_guard import InputGuard
 from app.page_files import PageFiles
+from app.panel_confirm import MAX_PATH_CHARS, Confirm  # noqa: F401 (importable from here as before)
+from app.panel_spec import MAX_SPEC_BYTES, SPEC_EDITOR_CSS  # noqa: F401 (as before)
 from app.session import MODE_LABELS, MODES, Session
 
 CASE_ROWS = 25
 K_MAX = 20             # the most cases a retrieval may combine, as the page offers it
-MAX_PATH_CHARS = 4096
 LINK_COUNTERS = ("sent", "received", "foreign", "unsigned", "malformed", "oversized", "rejected")
 PLOT_SIZE = (4.2, 2.6)
-MAX_SPEC_BYTES = 1_000_000
-# viser draws a multiline text as at most 6 wrapped lines beside its label; the spec editor is the panel's
-# only one, and XML needs room: a tall, scrolling, unwrapped monospace editor across the whole panel, its
-# label column dropped (a heading names it). Autosize sets an !important inline height, which a
-# min-height still overrides.
-SPEC_EDITOR_CSS = """<style>
-.mantine-Textarea-input { min-height: 55vh !important; max-height: none !important; overflow: auto !important;
-  white-space: pre !important; overflow-wrap: normal !important; font-family: ui-monospace, Menlo, Consolas,
-  monospace !important; font-size: 11px !important; line-height: 1.35 !important; }
-div:has(> div > .mantine-Textarea-root) > div:first-child:not(:has(.mantine-Textarea-root)) { display: none; }
-div:has(> .mantine-Textarea-root), .mantine-Textarea-root { width: 100% !important; flex-grow: 1; }
-</style>"""
-
-
-class Confirm:
-    """A question with a yes and a no button, shown while one action waits for its answer. A yes with
-    nothing asked (a page can click a hidden button) does nothing."""
-
-    def __init__(self, gui, yes: str, no: str):
-        self.question = gui.add_markdown("", visible=False)
-        self.yes = gui.add_button(yes, color="red", visible=False)
-        self.no = gui.add_button(no, visible=False)
-        self._action = None
-        self.yes.on_click(lambda e: self._answer(True))
-        self.no.on_click(lambda e: self._answer(False))
-
-    def ask(self, question: str, action, yes: str | None = None, no: str | None = None) -> None:
-        self._action = action
-        self.question.content = question
-        if yes:
-            self.yes.label = yes
-        if no:
-            self.no.label = no
-        self._show(True)
-
-    def _answer(self, yes: bool) -> None:
-        action, self._action = self._action, None
-        self._show(False)
-        if yes and action is not None:
-            action()
-
-    def _show(self, visible: bool) -> None:
-        self.question.visible = self.yes.visible = self.no.visible = visible
 
 
 class Panel:
@@ -152,37 +111,10 @@ class Panel:
         self.cases = gui.add_html("")
 
     def _spec_tab(self, gui) -> None:
-        s = self.session
-        gui.add_html(SPEC_EDITOR_CSS)
-        gui.add_markdown("**Feature spec** (XML)")
-        self.spec_text = self._input(gui.add_text("Feature spec", s.spec_text, multiline=True),
-                                     check.text(MAX_SPEC_BYTES), "spec")
-        gui.add_button("Check").on_click(lambda e: self._check())
-        gui.add_button("Apply").on_click(lambda e: self._apply())
-        self.spec_status = gui.add_markdown("")
-        self.spec_path = self._input(gui.add_text("Spec file", ""), check.text(MAX_PATH_CHARS), "spec file")
-        gui.add_button("Load spec").on_click(lambda e: self._load_spec())
-        gui.add_button("Save spec").on_click(lambda e: self._save_spec())
-        self.spec_confirm = Confirm(gui, "Overwrite", "Keep the file")
+        panel_spec.build(self, gui)
 
     def _library_tab(self, gui) -> None:
-        s = self.session
-        self.library_info = gui.add_markdown("")
-        path = Path(s.learner.library.path)
-        self.library_path = self._input(gui.add_text("Library file", self.files.shown(path)),
-                                        check.text(MAX_PATH_CHARS), "library file")
-        gui.add_button("New library").on_click(lambda e: self._library("new", self.library_path.value, ".sqlite"))
-        gui.add_button("Open library").on_click(lambda e: self._library("open", self.library_path.value, ".sqlite"))
-        gui.add_button("Export CSV").on_click(lambda e: self._download_csv(e.client))
-        self.export_path = self._input(gui.add_text("CSV file", self.files.shown(path.with_suffix(".csv"))),
-                                       check.text(MAX_PATH_CHARS), "CSV file")
-        gui.add_button("Save CSV on the server").on_click(
-            lambda e: self._library("export", self.export_path.value, ".csv"))
-        gui.add_button("Clear library").on_click(lambda e: self.library_confirm.ask(
-            "**Delete every case of this library?**", lambda: s.library_action("clear"),
-            "Yes, delete every case", "Keep the cases"))
-        self.library_confirm = Confirm(gui, "Yes, delete every case", "Keep the cases")
-        self.library_status = gui.add_markdown("")
+        panel_library.build(self, gui)
 
     # ---- actions ------------------------------------------------------------------------------
     def _input(self, handle, validate, what: str | None = None):
@@ -211,90 +143,12 @@ class Panel:
         if index != self.session.level_index:
             self.session.load_level(index)
 
-    def _check(self) -> None:
-        errors = self.session.check_spec(self.spec_text.value)
-        self.spec_status.content = _errors_md(errors) if errors else "**Spec OK** - Apply to use it."
-
-    def _apply(self) -> None:
-        from learner.spec import SpecError
-
-        def done(error):
-            if isinstance(error, SpecError):   # e.g. an XPath too costly on a stored packet
-                self.spec_status.content = _errors_md(error.errors) + "\n\nNot applied: the active spec was left in place."
-            elif error:
-                self.spec_status.content = (f"**Not applied:** {html.escape(self.files.redact(str(error)))}"
-                                            "\n\nThe active spec was left in place.")
-            else:
-                self.spec_status.content = (f"**Applied.** {self.session.learner.library.count(None)} cases "
-                                            "re-encoded, weights retrained.")
-
-        errors = self.session.apply_spec(self.spec_text.value, on_done=done)
-        if errors:
-            self.spec_status.content = _errors_md(errors) + "\n\nThe active spec was left in place."
-        else:
-            self.spec_status.content = "Applying: re-encoding the library and retraining..."
-
     def _set_reuse(self, method: str) -> None:
         text = re.sub(r'(<reuse\s+method=")[^"]*(")', lambda m: m.group(1) + method + m.group(2),
                       self.session.spec_text, count=1)
         if text != self.session.spec_text:
             self.spec_text.value = text
-            self._apply()
-
-    def _library(self, action: str, text: str, suffix: str) -> None:
-        try:
-            path = self.files.resolve(text, suffix)
-        except ValueError as e:
-            self.session.last_error = f"library {action}: {e}"
-            self.session.revision += 1
-            return
-        run = lambda: self.session.library_action(action, str(path))  # noqa: E731
-        if action == "export" and path.exists():
-            return self.library_confirm.ask(f"**{html.escape(self.files.shown(path))} exists.** Overwrite it?",
-                                            run, "Overwrite", "Keep the file")
-        run()
-
-    def _download_csv(self, client) -> None:
-        """Every case as CSV, offered to the browser that asked as a download."""
-        name = Path(self.export_path.value.strip() or "cases.csv").with_suffix(".csv").name
-
-        def done(error, text):
-            if error is None and client is not None:
-                client.send_file_download(name, text.encode("utf-8"), save_immediately=True)
-
-        self.session.library_action("download", name, on_done=done)
-
-    def _load_spec(self) -> None:
-        try:
-            path = self.files.resolve(self.spec_path.value, ".xml")
-            if path.stat().st_size > MAX_SPEC_BYTES:
-                raise ValueError(f"{self.files.shown(path)}: larger than {MAX_SPEC_BYTES} bytes")
-            self.spec_text.value = path.read_text(encoding="utf-8")
-        except (OSError, ValueError) as e:  # UnicodeDecodeError is a ValueError
-            self.spec_status.content = f"**Cannot load:** {html.escape(self.files.redact(str(e)))}"
-            return
-        self._check()
-
-    def _save_spec(self) -> None:
-        """Save the editor's text; over an existing file only once the page said yes."""
-        try:
-            path = self.files.resolve(self.spec_path.value, ".xml")
-        except ValueError as e:
-            self.spec_status.content = f"**Cannot save:** {html.escape(str(e))}"
-            return
-        text = self.spec_text.value
-        if path.exists():
-            self.spec_confirm.ask(f"**{html.escape(self.files.shown(path))} exists.** Overwrite it?",
-                                  lambda: self._write_spec(path, text))
-        else:
-            self._write_spec(path, text)
-
-    def _write_spec(self, path: Path, text: str) -> None:
-        try:
-            path.write_text(text, encoding="utf-8")
-            self.spec_status.content = f"Saved to `{html.escape(self.files.shown(path))}`."
-        except OSError as e:
-            self.spec_status.content = f"**Cannot save:** {html.escape(self.files.redact(str(e)))}"
+            panel_spec.apply(self)
 
     def show_link(self, counters: dict) -> None:
         """The UDP link's counters (app.udp.LinkCounters.snapshot)."""
@@ -370,10 +224,6 @@ def conversation_line(who: str, text: str) -> str:
     if who in ("tablet", "learner"):
         return f"<span style='color:#666'><i>{html.escape(text)}</i></span>"
     return f"<b>{html.escape(who)}:</b> {html.escape(text)}"
-
-
-def _errors_md(errors: list[str]) -> str:
-    return "**The spec has errors:**\n\n" + "\n".join(f"- `{html.escape(e)}`" for e in errors[:12])
 
 
 def cases_table(cases, spec) -> str:
