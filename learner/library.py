@@ -9,21 +9,12 @@ with the demonstration it reused). The `spec` table is the history of specs appl
 one in force. The journal is WAL with `synchronous=FULL` and every case is one transaction, so a
 process killed at any moment leaves every committed case readable.
 
-Changing the spec re-encodes every case from its raw packets without holding up teaching (a case
-committed meanwhile waits for one short transaction at most): the cases are encoded outside the
-library's lock and their new columns written to the `staged` table in chunks; the switch is one short
-transaction that stages the cases added since, appends the spec to the history and marks the staged
-rows as the encodings in force (table `switched`); then they are copied into the cases in chunks
-(reads take a staged row over the case's own until then). Before the switch commits, the old spec and
-every case's encoding under it are untouched: a spec that cannot encode a case, a failed write or a
-killed process leaves the library as it was. Opening a library drops staged rows without the mark and
-finishes the copy of marked ones.
+Changing the spec re-encodes every case through the `staged` and `switched` tables (learner.reencode
+owns them and says how); reads take a marked staged row over the case's own. This module owns the
+tables' schema, the cases and the spec history, and must not re-encode nor check a file itself.
 """
 from __future__ import annotations
 
-import contextlib
-import csv
-import json
 import sqlite3
 import threading
 import time
@@ -31,15 +22,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
+from learner.caserow import KINDS, _decode_json, _encode_json, _outcome
 from learner.columns import CaseStore
+from learner.export import write_csv
 from learner.extraction import Encoder
+from learner.libfile import LibraryError, _db_problem, check_file
 from learner.outcome import Outcome
+from learner.reencode import STAGE_CHUNK, _packets_of, settle_staged  # noqa: F401  (STAGE_CHUNK: callers read it here)
+from learner.reencode import reencode as staged_reencode
 from learner.spec import Spec, parse_spec
 
-KINDS = ("demonstration", "trial")
 SCHEMA_VERSION = 1
-CATCH_UP_ROUNDS = 3   # a re-encode encodes the cases added meanwhile this often before it locks
-STAGE_CHUNK = 50      # cases staged or copied per transaction (a case committed meanwhile waits for one)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS task (id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL, created REAL NOT NULL);
@@ -61,10 +54,6 @@ CREATE TABLE IF NOT EXISTS staged (
 CREATE TABLE IF NOT EXISTS switched (
     task_id INTEGER PRIMARY KEY REFERENCES task(id), spec_id INTEGER NOT NULL REFERENCES spec(id));
 """
-
-
-class LibraryError(ValueError):
-    pass
 
 
 @dataclass(frozen=True)
@@ -94,19 +83,6 @@ class Case:
     outcome: Outcome | None
     provenance: Provenance
     reused: int | None = None
-
-
-def _json_default(value):
-    raise TypeError(f"cannot store {type(value).__name__}")
-
-
-def _encode_json(values: dict) -> str:
-    return json.dumps(values, separators=(",", ":"), default=_json_default)
-
-
-def _decode_json(text: str) -> dict:
-    # tuples come back as lists; Column.append takes either
-    return json.loads(text)
 
 
 class CaseLibrary:
@@ -141,7 +117,7 @@ class CaseLibrary:
     def _open(self, task: str) -> None:
         self._open_schema(task)
         self._task_id = self._db.execute("SELECT id FROM task WHERE name=?", (task,)).fetchone()[0]
-        self._settle_staged()
+        settle_staged(self)
         self.spec: Spec | None = None
         self.spec_text: str | None = None    # the active spec as it was applied (comments kept)
         self._spec_id: int | None = None
@@ -352,112 +328,7 @@ class CaseLibrary:
         `ExtractionError` naming it and change nothing. `encoded`: case id -> (problem, solution)
         already encoded with `spec` elsewhere (learner.budget). `progress(staged, total)` is called,
         outside the lock, after each chunk staged."""
-        with self._reencoding, self._checkpoint_after():
-            self._settle_staged()
-            try:
-                self._switch(spec, text or spec.to_xml(), encoded or {}, progress)
-            except BaseException:
-                with contextlib.suppress(sqlite3.Error):   # if the file refuses even this, the next open does it
-                    self._drop_staged()
-                raise
-            with contextlib.suppress(sqlite3.Error):   # switched: a copy the file refuses, the next open finishes
-                self._copy_staged(STAGE_CHUNK)
-
-    @contextlib.contextmanager
-    def _checkpoint_after(self):
-        """No automatic WAL checkpoint inside the commits made meanwhile (the re-encode's writes would
-        make one, which copies them into the file and waits for the disk with the lock held); one
-        checkpoint afterwards, from a connection of its own, beside the writer."""
-        with self._lock:
-            (pages,) = self._db.execute("PRAGMA wal_autocheckpoint").fetchone()
-            self._db.execute("PRAGMA wal_autocheckpoint=0")
-        try:
-            yield
-        finally:
-            with self._lock:
-                self._db.execute(f"PRAGMA wal_autocheckpoint={int(pages)}")
-            if str(self.path) != ":memory:":
-                with contextlib.suppress(sqlite3.Error), contextlib.closing(sqlite3.connect(self.path)) as db:
-                    db.execute("PRAGMA wal_checkpoint(PASSIVE)")
-
-    def _switch(self, spec: Spec, xml: str, encoded: dict, progress) -> None:
-        encoder = Encoder(spec)
-        given = {cid: (pe, se, _encode_json(pe), _encode_json(se)) for cid, (pe, se) in encoded.items()}
-        clears = self._clears
-        snapshot, staged = self._stage_all(encoder, given, progress)
-        stores = _stores(spec, snapshot, given)
-        with self._lock:  # the switch: no case is added, revised or read half-way through
-            locked = time.perf_counter(), time.thread_time()
-            rows = self._case_rows()
-            if self._clears != clears:   # cleared meanwhile (its staged rows with it): a new case may reuse an id
-                snapshot, staged, given, stores = [], set(), {}, _stores(spec, [], {})
-            new = [cid for cid, *_ in rows if cid not in staged]
-            for cid, p, s in _packets_of(self._db, new):
-                given[cid] = _encoded(encoder, cid, p, s)
-            stores = _caught_up(spec, stores, snapshot, rows, given)
-            with self._transaction():
-                self._stage(new, given)
-                spec_id = self._db.execute("INSERT INTO spec (task_id, xml, applied, cases) VALUES (?,?,?,?)",
-                                           (self._task_id, xml, time.time(), len(rows))).lastrowid
-                self._db.execute("INSERT INTO switched (task_id, spec_id) VALUES (?,?)", (self._task_id, spec_id))
-            self._use_spec(spec, spec_id, stores, xml, encoder)
-            self.reencode_locked = (time.perf_counter() - locked[0], time.thread_time() - locked[1])
-
-    def _stage_all(self, encoder: Encoder, given: dict, progress) -> tuple[list[tuple], set[int]]:
-        """Encode (unless `given`) and stage every case, in chunks, outside the lock; then those added
-        meanwhile. Returns the case rows (`_case_rows`) last staged and the ids staged."""
-        snapshot, staged = [], set()
-        for round_ in range(CATCH_UP_ROUNDS):   # the cases there now, then those added meanwhile
-            rows = self._case_rows()
-            new = [cid for cid, *_ in rows if cid not in staged]
-            if round_ and not new:
-                break
-            snapshot = rows
-            unknown = [cid for cid in new if cid not in given]
-            for cid, p, s in self._read(lambda db: list(_packets_of(db, unknown))):
-                given[cid] = _encoded(encoder, cid, p, s)
-            for i in range(0, len(new), STAGE_CHUNK):
-                with self._transaction(durable=False):
-                    self._stage(new[i:i + STAGE_CHUNK], given)
-                staged.update(new[i:i + STAGE_CHUNK])
-                if progress:
-                    progress(len(staged), len(rows))
-        return snapshot, staged
-
-    def _stage(self, ids: list[int], given: dict) -> None:
-        """Write the new columns of the cases `ids` to the staged table (inside a transaction)."""
-        self._db.executemany("INSERT INTO staged (task_id, case_id, problem, solution) VALUES (?,?,?,?)",
-                             [(self._task_id, cid, given[cid][2], given[cid][3]) for cid in ids])
-
-    def _copy_staged(self, chunk: int) -> None:
-        """Copy the staged columns of a switch into their cases, `chunk` cases per transaction (-1: all
-        in one), then drop the switch's mark. Each copy may be lost to a power cut with the rows it
-        deletes, so what is staged stays until it is in its case."""
-        while True:
-            with self._transaction(durable=False):
-                mark = self._db.execute("SELECT spec_id FROM switched WHERE task_id=?", (self._task_id,)).fetchone()
-                if mark is None:
-                    return
-                (upto,) = self._db.execute("SELECT max(case_id) FROM (SELECT case_id FROM staged WHERE task_id=? "
-                                           "ORDER BY case_id LIMIT ?)", (self._task_id, chunk)).fetchone()
-                if upto is None:
-                    self._db.execute("DELETE FROM switched WHERE task_id=?", (self._task_id,))
-                    return
-                self._db.execute("UPDATE cases SET problem=s.problem, solution=s.solution, spec_id=? FROM staged s "
-                                 "WHERE s.task_id=? AND s.case_id<=? AND s.case_id=cases.id AND cases.task_id=?",
-                                 (mark[0], self._task_id, upto, self._task_id))
-                self._db.execute("DELETE FROM staged WHERE task_id=? AND case_id<=?", (self._task_id, upto))
-
-    def _drop_staged(self) -> None:
-        """Drop staged rows that were never switched to."""
-        with self._transaction(durable=False):
-            self._db.execute("DELETE FROM staged WHERE task_id=? AND NOT EXISTS (SELECT 1 FROM switched WHERE "
-                             "task_id=?)", (self._task_id, self._task_id))
-
-    def _settle_staged(self) -> None:
-        """What a stopped re-encode left: a switch finished copying, a draft dropped."""
-        self._copy_staged(-1)
-        self._drop_staged()
+        staged_reencode(self, spec, text, encoded, progress)
 
     def _case_rows(self) -> list[tuple]:
         """(id, kind, score, killed, success, reused) of every case, oldest first."""
@@ -506,112 +377,7 @@ class CaseLibrary:
     def write_csv(self, fh) -> int:
         """Every case, one row each: provenance, outcome, encoded features (numbers and strings as they
         are, vectors and point sets as JSON); returns the number of rows."""
-        self._require_spec()
-        p_names, s_names = self.spec.problem_names, self.spec.solution_names
-        header = (["id", "kind", "source", "level", "session", "time", "score", "log_score", "killed",
-                   "success", "reused"] + [f"problem.{n}" for n in p_names] + [f"solution.{n}" for n in s_names])
-        cases = self.cases(kind=None)
-        w = csv.writer(fh)
-        w.writerow(header)
-        for c in cases:
-            o = c.outcome
-            w.writerow([c.id, c.kind, c.provenance.source, c.provenance.level, c.provenance.session,
-                        c.provenance.time, "" if o is None else o.score, "" if o is None else o.log_score,
-                        "" if o is None else o.killed, "" if o is None else int(o.success),
-                        "" if c.reused is None else c.reused]
-                       + [_csv_value(c.problem[n]) for n in p_names]
-                       + [_csv_value(c.solution[n]) for n in s_names])
-        return len(cases)
-
-
-def _encoded(encoder: Encoder, cid: int, problem_xml: str, solution_xml: str) -> tuple:
-    pe = encoder.problem(problem_xml, f"case {cid} problem packet")
-    se = encoder.solution(solution_xml, f"case {cid} solution packet")
-    return pe, se, _encode_json(pe), _encode_json(se)
-
-
-def _stores(spec: Spec, rows, encoded) -> dict[str, CaseStore]:
-    """Stores of `spec` filled with `rows` (`_case_rows`), their features taken from `encoded`."""
-    return _fill({k: CaseStore(spec.problem, spec.solution) for k in KINDS}, rows, encoded)
-
-
-def _fill(stores, rows, encoded) -> dict[str, CaseStore]:
-    for cid, kind, score, killed, success, reused in rows:
-        stores[kind].append(cid, encoded[cid][0], encoded[cid][1], _outcome(score, killed, success), reused)
-    return stores
-
-
-def _caught_up(spec: Spec, stores, snapshot, rows, encoded) -> dict[str, CaseStore]:
-    """`stores`, filled from `snapshot` (`_case_rows`), brought up to `rows`: the outcomes revised since
-    and the cases added since; rebuilt from `rows` if a case of the snapshot is gone (the task cleared)."""
-    now = {r[0]: r for r in rows}
-    if any(r[0] not in now for r in snapshot):
-        return _stores(spec, rows, encoded)
-    for before in snapshot:
-        after = now[before[0]]
-        if after != before:
-            cid, kind, score, killed, success, _ = after
-            stores[kind].set_outcome(cid, _outcome(score, killed, success))
-    return _fill(stores, rows[len(snapshot):], encoded)
-
-
-def _packets_of(db, ids: list[int]):
-    """(id, problem_xml, solution_xml) of the cases `ids`, oldest first."""
-    for i in range(0, len(ids), 500):
-        chunk = ids[i:i + 500]
-        yield from db.execute(f"SELECT id, problem_xml, solution_xml FROM cases WHERE id IN "
-                              f"({','.join('?' * len(chunk))}) ORDER BY id", chunk)
-
-
-SQLITE_MAGIC = b"SQLite format 3\x00"
-
-
-def check_file(path: Path) -> None:
-    """Refuse, before anything is written, a library path that is not a sound SQLite file: a folder,
-    another kind of file, a file cut short, or one whose pages are damaged (SQLite's quick_check,
-    read-only and `immutable`, so not even a journal file is made). A path that does not exist yet is
-    fine: the library is created there."""
-    if path.is_dir():
-        raise LibraryError(f"{path}: is a folder, not a case library file")
-    if not path.exists():
-        return
-    try:
-        with open(path, "rb") as f:
-            header = f.read(100)
-    except OSError as e:
-        raise LibraryError(f"{path}: cannot read the case library ({e.strerror})") from None
-    if not header:
-        return   # an empty file: SQLite makes a new database in it
-    if not header.startswith(SQLITE_MAGIC) or len(header) < 100:
-        raise LibraryError(f"{path}: not a case library (not an SQLite database file)")
-    page_size = int.from_bytes(header[16:18], "big")
-    page_size = 65536 if page_size == 1 else page_size
-    pages, counter, valid_for = (int.from_bytes(header[o:o + 4], "big") for o in (28, 24, 92))
-    size = path.stat().st_size
-    if valid_for == counter and size < pages * page_size:
-        raise LibraryError(f"{path}: the case library is cut short ({size} bytes of the {pages * page_size} "
-                           "its header counts)")
-    uri = f"file:{quote(str(path.resolve()))}?mode=ro&immutable=1"
-    try:
-        db = sqlite3.connect(uri, uri=True)
-        try:
-            problems = [r[0] for r in db.execute("PRAGMA quick_check(3)")]
-        finally:
-            db.close()
-    except sqlite3.Error as e:
-        raise LibraryError(f"{path}: {_db_problem(e)}") from None
-    if problems != ["ok"]:
-        raise LibraryError(f"{path}: the case library is damaged ({problems[0]})")
-
-
-def _db_problem(e: sqlite3.Error) -> str:
-    text = str(e)
-    if "malformed" in text or "not a database" in text or isinstance(e, sqlite3.DatabaseError) and not isinstance(
-            e, sqlite3.OperationalError):
-        return f"the case library is damaged ({text})"
-    if "readonly" in text or "read-only" in text or "unable to open" in text:
-        return f"cannot write the case library ({text}; can its folder be written?)"
-    return f"cannot use the case library ({text})"
+        return write_csv(self, fh)
 
 
 # a case's encoding: its staged row while a switch is being copied, else its own
@@ -625,17 +391,6 @@ def _case(row) -> Case:
     cid, kind, p_xml, s_xml, p, s, score, killed, success, source, level, session, created, reused = row
     return Case(cid, kind, p_xml, s_xml, _decode_json(p), _decode_json(s), _outcome(score, killed, success),
                 Provenance(source, level, session, created), reused)
-
-
-def _outcome(score, killed, success) -> Outcome | None:
-    """A case's outcome from its row (NULL score: not revised yet)."""
-    return None if score is None else Outcome(score, killed or 0, bool(success))
-
-
-def _csv_value(v):
-    """A feature value in a CSV cell: a string or number as it is (the writer quotes as CSV needs),
-    a vector or point set as JSON."""
-    return v if isinstance(v, (str, int, float)) else json.dumps(v)
 
 
 def _text(packet) -> str:
