@@ -322,12 +322,7 @@ class CaseLibrary:
 
     def reencode(self, spec: Spec, text: str | None = None, encoded: dict | None = None,
                  progress=None) -> None:
-        """Make `spec` the one in force: re-encode every case from its raw packets and append the spec
-        (`text`, its XML as written, or else `spec.to_xml()`) to the history (see the module doc: the
-        lock is held for one chunk at a time and for the switch). If a case cannot be encoded, raise
-        `ExtractionError` naming it and change nothing. `encoded`: case id -> (problem, solution)
-        already encoded with `spec` elsewhere (learner.budget). `progress(staged, total)` is called,
-        outside the lock, after each chunk staged."""
+        """Make `spec` the one in force, every case re-encoded from its raw packets (learner.reencode)."""
         staged_reencode(self, spec, text, encoded, progress)
 
     def _case_rows(self) -> list[tuple]:
